@@ -1,0 +1,34 @@
+# flapping_ros: the two commands of the README, and the rest.
+# Everything here keeps DDS discovery on this machine (loopback and shared memory).
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
+export AMENT_PREFIX_PATH := $(abspath $(VENV))$(if $(AMENT_PREFIX_PATH),:$(AMENT_PREFIX_PATH),)
+export PYTHONUNBUFFERED := 1
+export MPLBACKEND := Agg
+
+STAMP := $(VENV)/.installed
+
+.PHONY: setup demo test bench paper clean
+
+setup: $(STAMP)
+
+$(STAMP): requirements.txt requirements-dev.txt constraints.txt setup.py setup.cfg package.xml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --disable-pip-version-check -c constraints.txt -r requirements-dev.txt
+	$(BIN)/python -m pip install -q --disable-pip-version-check --no-deps -e .
+	touch $@
+
+demo: $(STAMP)
+	$(BIN)/flapping-ros solve --mass 1 --amplitude 1 --re-f 1e4
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q test
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/bench_terminal_state.py
+
+clean:
+	rm -rf $(VENV) build install log out

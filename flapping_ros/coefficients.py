@@ -1,0 +1,119 @@
+"""Lift and drag coefficients C_L(alpha, Re), C_D(alpha, Re) of eq. 2.4, for every flight direction.
+
+The paper writes them for alpha in [0, pi/2]. A thin flat plate is symmetric fore-aft and
+top-bottom, so for any direction of the velocity the attack angle is folded into
+(-pi/2, pi/2] (``alpha = arctan(v_y / v_x)``), lift is odd and drag even in it, and the stall
+blend is evaluated on ``|alpha|``.
+
+One deliberate detail: the paper's blend f(alpha) = (1 - tanh((alpha - alpha_S)/delta_S))/2 is
+not exactly zero at alpha = pi/2 (9.4e-14 for the paper's constants), which would give a
+plate in face-on flow a spurious lift ~5e-13 whose sign jumps at v_x = 0. We use the blend renormalised so that it vanishes at pi/2,
+``f~ = (f - f(pi/2)) / (1 - f(pi/2))``; with the paper's constants the coefficients change by
+less than 1e-12 (far below the paper's RelTol 1e-10), and C_L is then exactly zero and
+continuous at alpha = +-pi/2, so the stationary state v_x = 0 is an exact equilibrium.
+All functions are numpy-vectorised (scalars or broadcastable arrays).
+"""
+import math
+
+import numpy as np
+
+from .constants import PAPER
+
+HALF_PI = 0.5 * math.pi
+
+
+class ScalarMath:
+    """The few numpy functions the model uses, on plain Python floats (5-10x faster per call).
+
+    Pass ``xp=ScalarMath`` to the model's functions to evaluate them on floats, as the live
+    rig's stepper does; the default ``xp=numpy`` handles scalars and arrays alike.
+    """
+
+    sin = staticmethod(math.sin)
+    cos = staticmethod(math.cos)
+    tanh = staticmethod(math.tanh)
+    cosh = staticmethod(math.cosh)
+    sqrt = staticmethod(math.sqrt)
+    hypot = staticmethod(math.hypot)
+    arctan2 = staticmethod(math.atan2)
+    abs = staticmethod(abs)
+    pi = math.pi
+
+    @staticmethod
+    def asarray(value, dtype=float):
+        return float(value)
+
+
+def fold_attack_angle(alpha, xp=np):
+    """Fold an angle in [-pi, pi] [rad] onto (-pi/2, pi/2] (fore-aft symmetry, period pi).
+
+    Angles outside [-pi, pi] are first wrapped (numpy path only).
+    """
+    if xp is np:
+        alpha = np.asarray(alpha, dtype=float)
+        alpha = np.where(np.abs(alpha) > np.pi, np.mod(alpha + np.pi, 2 * np.pi) - np.pi, alpha)
+    return alpha - math.pi * (alpha > HALF_PI) + math.pi * (alpha <= -HALF_PI)
+
+
+def _raw_blend(abs_alpha, c, xp=np):
+    return 0.5 * (1.0 - xp.tanh((abs_alpha - c.alpha_s) / c.delta_s))
+
+
+def stall_blend(alpha, c=PAPER, xp=np):
+    """Weight f~(|alpha|) of the attached-flow form in eq. 2.4 (1 attached, 0 separated).
+
+    The paper's f renormalised to vanish at |alpha| = pi/2 (see module docstring).
+    """
+    abs_alpha = xp.abs(fold_attack_angle(alpha, xp))
+    f_end = _raw_blend(HALF_PI, c, ScalarMath)
+    return (_raw_blend(abs_alpha, c, xp) - f_end) / (1.0 - f_end)
+
+
+def stall_blend_slope_at_normal(c=PAPER):
+    """d f~ / d|alpha| at |alpha| = pi/2 [1/rad] (enters the exact Floquet rate, stability.py)."""
+    x = (HALF_PI - c.alpha_s) / c.delta_s
+    f_end = _raw_blend(HALF_PI, c, ScalarMath)
+    return -0.5 / (c.delta_s * math.cosh(x) ** 2) / (1.0 - f_end)
+
+
+def skin_friction_drag(re, c=PAPER, xp=np):
+    """C_D^0(Re) = C_D^{0,FT} + C_D^{0,SF} / sqrt(Re): edgewise drag (eq. 2.4)."""
+    return c.c_d_0_ft + c.c_d_0_sf / xp.sqrt(re)
+
+
+def normal_drag(re, c=PAPER, xp=np):
+    """C_D^{pi/2}(Re) = C_D^{pi/2,HR} + C_D^{pi/2,LR} / Re: plate in normal flow (eq. 2.4)."""
+    return c.c_d_pi2_hr + c.c_d_pi2_lr / xp.asarray(re, dtype=float)
+
+
+def attached_lift(alpha, c=PAPER, xp=np):
+    """C_L^A = C_L^I sin(alpha), attached flow (eq. 2.4); odd in alpha."""
+    return c.c_l_i * xp.sin(fold_attack_angle(alpha, xp))
+
+
+def attached_drag(alpha, re, c=PAPER, xp=np):
+    """C_D^A = C_D^0(Re) + C_D^I sin^2(alpha), attached flow (eq. 2.4); even in alpha."""
+    return skin_friction_drag(re, c, xp) + c.c_d_i * xp.sin(fold_attack_angle(alpha, xp)) ** 2
+
+
+def separated_lift(alpha, c=PAPER, xp=np):
+    """C_L^S = C_L^{pi/4} sin(2 alpha), separated flow (eq. 2.4); odd in alpha."""
+    return c.c_l_pi4 * xp.sin(2.0 * fold_attack_angle(alpha, xp))
+
+
+def separated_drag(alpha, re, c=PAPER, xp=np):
+    """C_D^S = C_D^{pi/2}(Re) sin^2(alpha), separated flow (eq. 2.4); even in alpha."""
+    return normal_drag(re, c, xp) * xp.sin(fold_attack_angle(alpha, xp)) ** 2
+
+
+def lift_coefficient(alpha, re, c=PAPER, xp=np):
+    """C_L(alpha, Re) of eq. 2.4 [-]; alpha [rad] any direction (lift does not depend on Re)."""
+    del re  # the paper's lift does not depend on Re; kept for a uniform signature
+    f = stall_blend(alpha, c, xp)
+    return f * attached_lift(alpha, c, xp) + (1.0 - f) * separated_lift(alpha, c, xp)
+
+
+def drag_coefficient(alpha, re, c=PAPER, xp=np):
+    """C_D(alpha, Re) of eq. 2.4 [-]; alpha [rad] any direction, Re > 0."""
+    f = stall_blend(alpha, c, xp)
+    return f * attached_drag(alpha, re, c, xp) + (1.0 - f) * separated_drag(alpha, re, c, xp)

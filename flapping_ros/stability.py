@@ -1,0 +1,90 @@
+"""Stability of the stationary state v_x' = 0 (paper section 5).
+
+Exact: the half-stroke Floquet multiplier of the linearised eq. 2.3,
+    lambda_0 = exp( integral_0^{1/2} k(t') dt' ),   tau' = 1 / (2 ln lambda_0),
+with k(t') from :func:`flapping_ros.dynamics.stationary_growth_rate`. Because the low-Re
+drag term becomes linear, |v| C_D^{pi/2,LR}/Re = C_D^{pi/2,LR} A/Re_f, and mean |v_y'| over a
+stroke is exactly 4A, the integral has the closed form
+
+    1/tau' = (2A/M) [ 2 C_L^{pi/4} - f~'(pi/2) C_L^I - C_D^{pi/2,HR} - C_D^{pi/2,LR}/(4 Re_f) ].
+
+Eq. 5.3 of the paper is this without the term f~'(pi/2) C_L^I: the slope of the stall blend at
+alpha = 90 deg, ~1e-12 for the paper's alpha_S = 15 deg, delta_S = 5 deg, so there eq. 5.3 (and
+eq. 5.2, Re_f* = C_D^{pi/2,LR} / (4 (2 C_L^{pi/4} - C_D^{pi/2,HR})) = 25) is exact for the
+linearised dynamics, not only in the "steady v_y = 4af" approximation it was derived with.
+It becomes an approximation when the stall is broad enough to reach 90 deg (large
+delta_S or alpha_S), and tau' always describes only the early, linear growth or decay.
+"""
+import math
+
+import numpy as np
+
+from .coefficients import stall_blend_slope_at_normal
+from .constants import PAPER
+from .dynamics import stationary_growth_rate
+from .rig import check_inputs
+
+# Gauss-Legendre nodes for each quarter stroke (|v_y| has a kink at t' = 1/4).
+_NODES, _WEIGHTS = np.polynomial.legendre.leggauss(64)
+
+
+def stationary_log_multiplier(mass, amplitude, re_f, c=PAPER):
+    """ln lambda_0 = integral over a half stroke of the linearised rate k(t'), by quadrature.
+
+    Vectorised over mass, amplitude, re_f. Independent of the closed form below.
+    """
+    total = 0.0
+    for start in (0.0, 0.25):
+        t = start + 0.125 * (_NODES + 1.0)
+        shape = np.broadcast(np.asarray(mass), np.asarray(amplitude), np.asarray(re_f)).shape
+        tt = t.reshape((-1,) + (1,) * len(shape))
+        k = stationary_growth_rate(tt, np.asarray(mass, dtype=float),
+                                   np.asarray(amplitude, dtype=float),
+                                   np.asarray(re_f, dtype=float), c)
+        total = total + 0.125 * np.tensordot(_WEIGHTS, k, axes=(0, 0))
+    return total
+
+
+def stationary_multiplier(mass, amplitude, re_f, c=PAPER):
+    """Half-stroke Floquet multiplier lambda_0 of v_x' = 0 (< 1: stationary state stable)."""
+    return float(np.exp(stationary_log_multiplier(*check_inputs(mass, amplitude, re_f), c)))
+
+
+def tau_prime(mass, amplitude, re_f, c=PAPER):
+    """Exact growth (> 0) or decay (< 0) time of the stationary state tau' [periods].
+
+    From the Floquet multiplier; vectorised. inf exactly at the critical Re_f.
+    """
+    log_mult = np.asarray(stationary_log_multiplier(mass, amplitude, re_f, c), dtype=float)
+    with np.errstate(divide='ignore'):
+        result = np.where(log_mult == 0.0, np.inf, 0.5 / np.where(log_mult == 0, 1, log_mult))
+    return result if result.ndim else float(result)
+
+
+def exact_lift_slope_term(c=PAPER):
+    """-C_L'(pi/2) = 2 C_L^{pi/4} - f~'(pi/2) C_L^I: the exact destabilising lift slope."""
+    return 2.0 * c.c_l_pi4 - stall_blend_slope_at_normal(c) * c.c_l_i
+
+
+def critical_re_f(c=PAPER):
+    """Exact Re_f* where tau' changes sign (independent of M and A); inf if never unstable."""
+    excess = exact_lift_slope_term(c) - c.c_d_pi2_hr
+    return c.c_d_pi2_lr / (4.0 * excess) if excess > 0 else math.inf
+
+
+def tau_prime_eq_5_3(mass, amplitude, re_f, c=PAPER):
+    """The paper's closed form eq. 5.3: 1/tau' = 2A/M [2C_L^{pi/4} - C_D^{pi/2,HR} - C_D^{pi/2,LR}/(4Re_f)]."""
+    rate = 2.0 * amplitude / mass * (2.0 * c.c_l_pi4 - c.c_d_pi2_hr - c.c_d_pi2_lr / (4.0 * re_f))
+    with np.errstate(divide='ignore'):
+        return 1.0 / rate
+
+
+def tau_prime_star_eq_5_3(mass, amplitude, c=PAPER):
+    """High-Re_f limit of eq. 5.3: tau'* = M / (2A (2 C_L^{pi/4} - C_D^{pi/2,HR})) (= 2.5 M/A)."""
+    return mass / (2.0 * amplitude * (2.0 * c.c_l_pi4 - c.c_d_pi2_hr))
+
+
+def critical_re_f_eq_5_2(c=PAPER):
+    """The paper's eq. 5.2: Re_f* = C_D^{pi/2,LR} / (4 (2 C_L^{pi/4} - C_D^{pi/2,HR})) (= 25)."""
+    excess = 2.0 * c.c_l_pi4 - c.c_d_pi2_hr
+    return c.c_d_pi2_lr / (4.0 * excess) if excess > 0 else math.inf

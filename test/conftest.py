@@ -1,0 +1,142 @@
+"""Shared test set-up: DDS kept on this machine, unique ROS domains, managed child processes."""
+import itertools
+import os
+import random
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+# Everything the tests start keeps DDS discovery on loopback / shared memory.
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+os.environ.setdefault('MPLBACKEND', 'Agg')
+_venv = os.path.dirname(os.path.dirname(sys.executable))
+if _venv not in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
+    os.environ['AMENT_PREFIX_PATH'] = os.pathsep.join(
+        p for p in (_venv, os.environ.get('AMENT_PREFIX_PATH')) if p)
+
+# Domain ids 1..100, starting at a random offset so that concurrent runs rarely collide.
+_domains = itertools.count(random.Random(os.getpid()).randrange(100))
+
+
+def next_domain_id():
+    """A ROS_DOMAIN_ID for one test, not used by any other test of this run."""
+    return 1 + next(_domains) % 100
+
+
+class ManagedProcess:
+    """A child process whose combined output is collected line by line, for event waits."""
+
+    def __init__(self, cmd, env, cwd=None):
+        self.cmd = cmd
+        self.proc = subprocess.Popen(cmd, env=env, cwd=cwd, stdout=subprocess.PIPE,
+                                     stderr=subprocess.STDOUT, text=True,
+                                     start_new_session=True)
+        self.pid = self.proc.pid
+        self.lines = []
+        self._cond = threading.Condition()
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self):
+        for line in self.proc.stdout:
+            with self._cond:
+                self.lines.append(line.rstrip('\n'))
+                self._cond.notify_all()
+        with self._cond:
+            self._cond.notify_all()
+
+    @property
+    def output(self):
+        with self._cond:
+            return '\n'.join(self.lines)
+
+    def wait_for(self, pattern, timeout=20.0):
+        """Block until a line matches ``pattern`` (regex); returns the match or fails the test."""
+        regex = re.compile(pattern)
+        deadline = time.monotonic() + timeout
+        seen = 0
+        with self._cond:
+            while True:
+                for line in self.lines[seen:]:
+                    match = regex.search(line)
+                    if match:
+                        return match
+                seen = len(self.lines)
+                remaining = deadline - time.monotonic()
+                if remaining <= 0 or (self.proc.poll() is not None and not self._reader.is_alive()):
+                    pytest.fail(f'{pattern!r} not seen from {self.cmd} within {timeout}s; '
+                                f'output:\n{chr(10).join(self.lines[-40:])}')
+                self._cond.wait(min(remaining, 0.5))
+
+    def signal(self, sig):
+        if self.proc.poll() is None:
+            os.kill(self.pid, sig)
+
+    def wait(self, timeout):
+        """Wait for exit; returns the exit code (fails the test on timeout)."""
+        try:
+            code = self.proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            pytest.fail(f'{self.cmd} did not exit within {timeout}s')
+        self._reader.join(timeout=5)
+        return code
+
+    def kill(self):
+        """Terminate the process (and its process group) by pid, escalating to SIGKILL."""
+        if self.proc.poll() is None:
+            try:
+                os.killpg(self.pid, signal.SIGTERM)
+            except ProcessLookupError:
+                pass
+            try:
+                self.proc.wait(5)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.pid, signal.SIGKILL)
+                self.proc.wait(5)
+        else:
+            try:  # children left in the group
+                os.killpg(self.pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
+
+
+@pytest.fixture
+def ros_domain():
+    """A unique ROS_DOMAIN_ID for this test (int)."""
+    return next_domain_id()
+
+
+@pytest.fixture
+def ros_env(ros_domain):
+    """Environment for child ROS processes: unique domain, DDS on localhost, unbuffered."""
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = str(ros_domain)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['PYTHONUNBUFFERED'] = '1'
+    env['RCUTILS_LOGGING_BUFFERED_STREAM'] = '0'
+    return env
+
+
+@pytest.fixture
+def launch(ros_env):
+    """``launch(cmd, env=None, cwd=None) -> ManagedProcess``; every process is killed at teardown."""
+    started = []
+
+    def _launch(cmd, env=None, cwd=None):
+        process = ManagedProcess([str(part) for part in cmd], env or ros_env, cwd)
+        started.append(process)
+        return process
+
+    yield _launch
+    for process in started:
+        process.kill()
+
+
+def venv_bin(name):
+    """Path of a console script installed next to this Python (the project's venv)."""
+    return os.path.join(os.path.dirname(sys.executable), name)
