@@ -33,9 +33,18 @@ def report_error(prog, error):
     print(f'{prog}: error: {message}', file=sys.stderr)
 
 
+class OneLineArgumentParser(argparse.ArgumentParser):
+    """argparse whose usage errors are one line (``prog: error: ...``, exit status 2)."""
+
+    def error(self, message):
+        report_error(self.prog, f'{message} (see --help)')
+        sys.exit(2)
+
+
 def run_command(prog, module, argv):
     """Parse ``argv`` for an argparse command module and run it with one-line errors."""
-    parser = argparse.ArgumentParser(prog=prog, description=module.__doc__.strip().splitlines()[0])
+    parser = OneLineArgumentParser(prog=prog,
+                                   description=module.__doc__.strip().splitlines()[0])
     module.add_arguments(parser)
     args = parser.parse_args(argv)
     try:
@@ -45,6 +54,9 @@ def run_command(prog, module, argv):
         return 2
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:  # e.g. piped into `head`
+        sys.stderr.close()
+        return 0
 
 
 def main(argv=None):

@@ -64,9 +64,7 @@ def stall_blend(alpha, c=PAPER, xp=np):
 
     The paper's f renormalised to vanish at |alpha| = pi/2 (see module docstring).
     """
-    abs_alpha = xp.abs(fold_attack_angle(alpha, xp))
-    f_end = _raw_blend(HALF_PI, c, ScalarMath)
-    return (_raw_blend(abs_alpha, c, xp) - f_end) / (1.0 - f_end)
+    return _blend_folded(fold_attack_angle(alpha, xp), c, xp)
 
 
 def stall_blend_slope_at_normal(c=PAPER):
@@ -86,9 +84,23 @@ def normal_drag(re, c=PAPER, xp=np):
     return c.c_d_pi2_hr + c.c_d_pi2_lr / xp.asarray(re, dtype=float)
 
 
+# Private forms take an angle already folded onto (-pi/2, pi/2]; the public ones fold first.
+def _attached_lift(a, c, xp):
+    return c.c_l_i * xp.sin(a)
+
+
+def _separated_lift(a, c, xp):
+    return c.c_l_pi4 * xp.sin(2.0 * a)
+
+
+def _blend_folded(a, c, xp):
+    f_end = _raw_blend(HALF_PI, c, ScalarMath)
+    return (_raw_blend(xp.abs(a), c, xp) - f_end) / (1.0 - f_end)
+
+
 def attached_lift(alpha, c=PAPER, xp=np):
     """C_L^A = C_L^I sin(alpha), attached flow (eq. 2.4); odd in alpha."""
-    return c.c_l_i * xp.sin(fold_attack_angle(alpha, xp))
+    return _attached_lift(fold_attack_angle(alpha, xp), c, xp)
 
 
 def attached_drag(alpha, re, c=PAPER, xp=np):
@@ -98,7 +110,7 @@ def attached_drag(alpha, re, c=PAPER, xp=np):
 
 def separated_lift(alpha, c=PAPER, xp=np):
     """C_L^S = C_L^{pi/4} sin(2 alpha), separated flow (eq. 2.4); odd in alpha."""
-    return c.c_l_pi4 * xp.sin(2.0 * fold_attack_angle(alpha, xp))
+    return _separated_lift(fold_attack_angle(alpha, xp), c, xp)
 
 
 def separated_drag(alpha, re, c=PAPER, xp=np):
@@ -109,8 +121,9 @@ def separated_drag(alpha, re, c=PAPER, xp=np):
 def lift_coefficient(alpha, re, c=PAPER, xp=np):
     """C_L(alpha, Re) of eq. 2.4 [-]; alpha [rad] any direction (lift does not depend on Re)."""
     del re  # the paper's lift does not depend on Re; kept for a uniform signature
-    f = stall_blend(alpha, c, xp)
-    return f * attached_lift(alpha, c, xp) + (1.0 - f) * separated_lift(alpha, c, xp)
+    a = fold_attack_angle(alpha, xp)
+    f = _blend_folded(a, c, xp)
+    return f * _attached_lift(a, c, xp) + (1.0 - f) * _separated_lift(a, c, xp)
 
 
 def drag_coefficient(alpha, re, c=PAPER, xp=np):

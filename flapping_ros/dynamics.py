@@ -16,8 +16,8 @@ This module has the only copy of the equations; every tool calls it.
 """
 import numpy as np
 
-from .coefficients import (HALF_PI, ScalarMath, attached_lift, fold_attack_angle,
-                           separated_lift, stall_blend, stall_blend_slope_at_normal)
+from .coefficients import (HALF_PI, ScalarMath, _attached_lift, _blend_folded,
+                           _separated_lift, fold_attack_angle, stall_blend_slope_at_normal)
 from .constants import PAPER
 
 TWO_PI = 2.0 * np.pi
@@ -43,30 +43,34 @@ def instantaneous_reynolds(vx, vy, re_f, amplitude, xp=np):
     return (re_f / amplitude) * xp.hypot(vx, vy)
 
 
-def aero_forces(vx, vy, re_f, amplitude, c=PAPER, xp=np):
-    """Dimensionless lift and drag per unit span, each as (x, y) components.
-
-    Returns ``(lift_x, lift_y, drag_x, drag_y)`` in units of rho l^3 f^2 (per unit span).
-    Implements the force terms of eq. 2.3 with the coefficients of eq. 2.4.
-    """
+def _force_products(vx, vy, re_f, amplitude, c, xp):
+    """|v| C_L and |v| C_D of eq. 2.4 with the 1/Re, 1/sqrt(Re) terms multiplied out (finite at v=0)."""
     speed = xp.hypot(vx, vy)
     alpha = attack_angle(vx, vy, xp)
-    f = stall_blend(alpha, c, xp)
+    f = _blend_folded(alpha, c, xp)
     sin2 = xp.sin(alpha) ** 2
-    # |v| C_L and |v| C_D with the 1/Re and 1/sqrt(Re) terms multiplied out (finite at v = 0).
-    speed_cl = speed * (f * attached_lift(alpha, c, xp) + (1.0 - f) * separated_lift(alpha, c, xp))
+    speed_cl = speed * (f * _attached_lift(alpha, c, xp) + (1.0 - f) * _separated_lift(alpha, c, xp))
     speed_cd_attached = (c.c_d_0_ft * speed + c.c_d_0_sf * xp.sqrt(speed * amplitude / re_f)
                          + c.c_d_i * sin2 * speed)
     speed_cd_separated = (c.c_d_pi2_hr * speed + c.c_d_pi2_lr * amplitude / re_f) * sin2
-    speed_cd = f * speed_cd_attached + (1.0 - f) * speed_cd_separated
+    return speed_cl, f * speed_cd_attached + (1.0 - f) * speed_cd_separated
+
+
+def aero_forces(vx, vy, re_f, amplitude, c=PAPER, xp=np):
+    """Dimensionless lift and drag per unit span, each as (x, y) components.
+
+    Returns ``(lift_x, lift_y, drag_x, drag_y)`` in units of rho l^3 f^2 (per unit span):
+    lift 1/2 |v| C_L (v_y, -v_x), drag -1/2 |v| C_D (v_x, v_y) (eq. 2.3 with eq. 2.4).
+    """
+    speed_cl, speed_cd = _force_products(vx, vy, re_f, amplitude, c, xp)
     return 0.5 * speed_cl * vy, -0.5 * speed_cl * vx, -0.5 * speed_cd * vx, -0.5 * speed_cd * vy
 
 
 def horizontal_acceleration(t, vx, mass, amplitude, re_f, c=PAPER, xp=np):
     """dv_x'/dt' of eq. 2.3 at time t' [periods] and speed v_x' [chords per period]."""
-    lift_x, _, drag_x, _ = aero_forces(vx, heave_velocity(t, amplitude, xp), re_f, amplitude,
-                                       c, xp)
-    return (lift_x + drag_x) / mass
+    vy = heave_velocity(t, amplitude, xp)
+    speed_cl, speed_cd = _force_products(vx, vy, re_f, amplitude, c, xp)
+    return (0.5 / mass) * (speed_cl * vy - speed_cd * vx)
 
 
 def equations_of_motion(t, state, mass, amplitude, re_f, c=PAPER):

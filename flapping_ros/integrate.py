@@ -23,10 +23,11 @@ REFERENCE_RTOL = 1e-10
 REFERENCE_ATOL = 1e-9
 
 
-def rk4_step(accel, t, x, v, dt):
-    """One classical RK4 step of dx/dt = v, dv/dt = accel(t, v); x, v floats or arrays.
+def rk4_step(accel, t, x, v, dt, jacobian=None):
+    """One classical RK4 step of dx/dt = J(t) v, dv/dt = accel(t, v); x, v floats or arrays.
 
-    Because dx/dt depends on v only, x advances with the weighted stage velocities; this is
+    ``jacobian`` J(t) (default 1) lets the caller integrate in a stretched time variable.
+    Because dx/dt depends on t and v only, x advances with the weighted stage velocities:
     exactly RK4 on the pair. Returns (x, v) at t + dt.
     """
     half = 0.5 * dt
@@ -37,16 +38,21 @@ def rk4_step(accel, t, x, v, dt):
     a3 = accel(t + half, v3)
     v4 = v + dt * a3
     a4 = accel(t + dt, v4)
-    x_new = x + (dt / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4)
+    if jacobian is None:
+        x_new = x + (dt / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4)
+    else:
+        j_mid = jacobian(t + half)
+        x_new = x + (dt / 6.0) * (jacobian(t) * v + 2.0 * j_mid * (v2 + v3)
+                                  + jacobian(t + dt) * v4)
     v_new = v + (dt / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
     return x_new, v_new
 
 
-def rk4(accel, t0, x0, v0, dt, n_steps):
+def rk4(accel, t0, x0, v0, dt, n_steps, jacobian=None):
     """``n_steps`` fixed RK4 steps of size ``dt`` from t0; times from the step count (no drift)."""
     x, v = x0, v0
     for i in range(n_steps):
-        x, v = rk4_step(accel, t0 + i * dt, x, v, dt)
+        x, v = rk4_step(accel, t0 + i * dt, x, v, dt, jacobian)
     return x, v
 
 
@@ -79,13 +85,14 @@ class SettledRun:
 
 
 def run_until_settled(mass, amplitude, re_f, v0=PAPER_INITIAL_SPEED, c=PAPER, tol=1e-7,
-                      max_strokes=3000, chunk=10, stationary_speed=1e-9, method='LSODA',
+                      max_strokes=3000, chunk=10, stationary_speed=1e-7, method='LSODA',
                       rtol=REFERENCE_RTOL, atol=REFERENCE_ATOL):
     """Brute-force terminal state: integrate whole strokes until the stroke-averaged speed settles.
 
     Settled means the stroke-averaged speed U'_k = x'(k+1) - x'(k) changed by less than
-    ``tol * max(|U'|, 1)`` between the last two strokes, twice in a row, or |v_x'| fell below
-    ``stationary_speed`` (the stationary state). Starts at phase t' = 0 from v_x' = v0.
+    ``tol * |U'|`` between consecutive strokes, twice in a row (flight), or |U'| fell below
+    ``stationary_speed`` times A while decreasing (the stationary state). Starts at phase
+    t' = 0 from v_x' = v0.
     """
     mass, amplitude, re_f = check_inputs(mass, amplitude, re_f)
     state = np.array([0.0, float(v0)])
@@ -102,13 +109,14 @@ def run_until_settled(mass, amplitude, re_f, v0=PAPER_INITIAL_SPEED, c=PAPER, to
         state = result.y[:, -1].copy()
         strokes += n
         for average in averages:
-            if previous is not None and abs(average - previous) < tol * max(abs(average), 1.0):
+            if previous is not None and abs(average - previous) < tol * abs(average):
                 quiet += 1
             else:
                 quiet = 0
+            if (previous is not None and abs(average) < stationary_speed * amplitude
+                    and abs(average) < abs(previous)):
+                return SettledRun(0.0, math.inf, float(state[1]), strokes, True)
             previous = average
-        if abs(state[1]) < stationary_speed:
-            return SettledRun(0.0, math.inf, float(state[1]), strokes, True)
         if quiet >= 2:
             break
     mean = float(averages[-1])

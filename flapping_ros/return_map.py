@@ -21,28 +21,57 @@ from .dynamics import horizontal_acceleration
 from .errors import FlappingInputError
 from .integrate import PAPER_INITIAL_SPEED, rk4
 from .rig import check_inputs
-from .stability import stationary_multiplier
+from .stability import stationary_log_multiplier, stationary_multiplier
 
 #: Minimum RK4 steps per half stroke; the README gives the measured error against solve_ivp.
 DEFAULT_STEPS = 200
 #: Largest RK4 step times the local rate bound (see :func:`steps_needed`).
 STEP_RATE_PRODUCT = 0.25
-#: Speeds searched for fixed points, relative to A: St from 2/1e-4 down to 2/40 = 0.05.
-SPEED_RANGE = (1e-4, 40.0)
+#: Speeds searched for fixed points, relative to A: St from 2/1e-4 down to 2/20 = 0.1.
+SPEED_RANGE = (1e-4, 20.0)
 
 
 def rate_bound(speed, mass, amplitude, re_f, c=PAPER):
-    """Upper bound of |d(dv_x'/dt')/dv_x'| for |v_x'| <= speed [1/period] (RK4 step control)."""
-    v = np.hypot(speed, 2.0 * np.pi * amplitude)
-    coefficient_sum = c.c_d_0_ft + c.c_d_i + c.c_d_pi2_hr + c.c_l_i + 2.0 * c.c_l_pi4
-    return (2.0 * v * coefficient_sum + c.c_d_0_sf * np.sqrt(v * amplitude / re_f)
-            + c.c_d_pi2_lr * amplitude / re_f) / (2.0 * mass)
+    """Estimate of max |d(dv_x'/dt')/dv_x'| for 0 < v_x' <= speed over a stroke [1/period].
+
+    Central differences of eq. 2.3 at v_x' = speed and speed/2, at phases 0, 1/8 and 1/4 (the
+    rate grows with |v|), and the linear low-Re drag C_D^{pi/2,LR} A / (2 M Re_f); vectorised.
+    """
+    speed = np.asarray(speed, dtype=float)
+    rates = [c.c_d_pi2_lr * amplitude / (2.0 * mass * re_f) + 0.0 * speed]
+    for v in (speed, 0.5 * speed):
+        h = 1e-4 * np.maximum(v, 1e-6)
+        for t in (0.0, 0.125, 0.25):
+            up = horizontal_acceleration(t, v + h, mass, amplitude, re_f, c)
+            down = horizontal_acceleration(t, v - h, mass, amplitude, re_f, c)
+            rates.append(np.abs(up - down) / (2.0 * h))
+    return np.max(np.stack(np.broadcast_arrays(*rates)), axis=0)
 
 
 def steps_needed(speed, mass, amplitude, re_f, c=PAPER, minimum=DEFAULT_STEPS):
-    """RK4 steps per half stroke so that step x rate bound <= STEP_RATE_PRODUCT (at least minimum)."""
-    bound = float(np.max(rate_bound(np.abs(speed), mass, amplitude, re_f, c)))
-    return max(int(minimum), int(math.ceil(0.5 * bound / STEP_RATE_PRODUCT)))
+    """Even number of RK4 steps per half stroke with (stretched) step x rate <= STEP_RATE_PRODUCT."""
+    bound = np.max(rate_bound(np.abs(speed), mass, amplitude, re_f, c))
+    return int(_steps_for_bound(bound, minimum))
+
+
+def _steps_for_bound(bound, minimum=DEFAULT_STEPS):
+    steps = np.maximum(minimum, np.ceil(0.5 * (1.0 + MAX_WARP) * bound / STEP_RATE_PRODUCT))
+    return (2 * np.ceil(steps / 2)).astype(int)
+
+
+#: Largest time stretch: steps near stroke reversal are (1 - MAX_WARP) times the mean step.
+MAX_WARP = 0.9
+
+
+def time_warp(v0, amplitude):
+    """Stretch w in [0, 0.9] of t'(s) = s + w sin(4 pi s) / (4 pi), fine at stroke reversal.
+
+    At a stroke reversal (t' = 1/4) a slow plate's attack angle swings through 180 deg in a time
+    ~ v_x' / (4 pi^2 A), so slow plates get small steps there (w -> 0.9) and fast ones
+    uniform steps (w -> 0). s = 1/4 maps to t' = 1/4, where the drag has a kink (the stall
+    blend acts on |alpha|), so an even step count always lands on it.
+    """
+    return MAX_WARP / (1.0 + (np.asarray(v0, dtype=float) / (2.0 * np.pi * amplitude)) ** 2)
 
 
 def half_stroke_map(v0, mass, amplitude, re_f, c=PAPER, n_steps=None):
@@ -56,11 +85,19 @@ def half_stroke_map(v0, mass, amplitude, re_f, c=PAPER, n_steps=None):
         np.asarray(amplitude, dtype=float), np.asarray(re_f, dtype=float))
     if n_steps is None:
         n_steps = steps_needed(v0, mass, amplitude, re_f, c)
+    if n_steps % 2:
+        raise ValueError(f'n_steps must be even (to land on the stroke reversal), got {n_steps}')
+    warp = time_warp(v0, amplitude)
+    omega = 4.0 * np.pi
 
-    def accel(t, v):
-        return horizontal_acceleration(t, v, mass, amplitude, re_f, c)
+    def jacobian(s):
+        return 1.0 + warp * np.cos(omega * s)
 
-    x, v = rk4(accel, 0.0, np.zeros_like(v0), v0, 0.5 / n_steps, n_steps)
+    def accel(s, v):
+        t = s + warp * np.sin(omega * s) / omega
+        return horizontal_acceleration(t, v, mass, amplitude, re_f, c) * jacobian(s)
+
+    x, v = rk4(accel, 0.0, np.zeros_like(v0), v0, 0.5 / n_steps, n_steps, jacobian)
     return v, 2.0 * x
 
 
@@ -79,7 +116,7 @@ class FlightBranch:
         return dataclasses.asdict(self)
 
 
-def _refine_roots(lo, hi, g_lo, mass, amplitude, re_f, c, n_steps, iterations=60, rtol=1e-12):
+def _refine_roots(lo, hi, g_lo, mass, amplitude, re_f, c, n_steps, iterations=60, rtol=1e-11):
     """Vectorised bisection/regula-falsi (Illinois) for P(v) - v = 0 inside [lo, hi]."""
     lo, hi = lo.astype(float).copy(), hi.astype(float).copy()
     g_lo = g_lo.astype(float).copy()
@@ -110,7 +147,7 @@ def _refine_roots(lo, hi, g_lo, mass, amplitude, re_f, c, n_steps, iterations=60
 
 
 def _branch(v_star, mass, amplitude, re_f, c, n_steps):
-    h = 1e-6 * max(v_star, 1e-3)
+    h = 1e-5 * max(v_star, 1e-3)
     p, mean = half_stroke_map(np.array([v_star - h, v_star, v_star + h]), mass, amplitude, re_f,
                               c, n_steps)
     multiplier = float((p[2] - p[0]) / (2 * h))
@@ -193,3 +230,87 @@ def terminal_state(mass, amplitude, re_f, c=PAPER, v0=PAPER_INITIAL_SPEED,
     if reached is not None and not reached.stable:
         reached = None  # only reachable exactly; numerically it would leave
     return TerminalState(lam0 < 1.0, lam0, reached, tuple(branches))
+
+
+@dataclasses.dataclass(frozen=True)
+class TerminalBatch:
+    """Terminal states of many plates, each array shaped like the broadcast inputs."""
+
+    strouhal: np.ndarray               # St = 2A/U'; inf: ends stationary; nan: none found
+    mean_speed: np.ndarray             # U' (0 if stationary, nan if none found)
+    re_u: np.ndarray                   # Re_f U'/A
+    multiplier: np.ndarray             # P'(v*) of the reached branch (nan if stationary)
+    stationary_multiplier: np.ndarray  # lambda_0 of v_x' = 0
+
+
+def _group_by_steps(steps):
+    """Indices grouped by RK4 step count rounded up to 200 * 2^k (few groups, similar work)."""
+    levels = np.ceil(np.log2(np.maximum(steps, DEFAULT_STEPS) / DEFAULT_STEPS)).astype(int)
+    return {int(DEFAULT_STEPS * 2 ** level): np.nonzero(levels == level)[0]
+            for level in np.unique(levels)}
+
+
+def terminal_states_batch(mass, amplitude, re_f, c=PAPER, v0=PAPER_INITIAL_SPEED, n_grid=16,
+                          speed_range=SPEED_RANGE, n_steps=None):
+    """Terminal state reached from v_x'(0) = v0 for every (M, A, Re_f), in vectorised batches.
+
+    Same rule as :func:`terminal_state`: P is increasing, so the plate moves stroke by stroke
+    from v0 to the nearest fixed point in the direction of P(v0) - v0. Only that fixed point is
+    bracketed, on ``n_grid`` log-spaced speeds from v0 to ``speed_range[1]`` A, then refined.
+    Cases are grouped by the RK4 step count they need (or all use ``n_steps``).
+    Returns a :class:`TerminalBatch` of arrays shaped like the broadcast inputs.
+    """
+    mass, amplitude, re_f = (np.asarray(a, dtype=float) for a in (mass, amplitude, re_f))
+    shape = np.broadcast(mass, amplitude, re_f).shape
+    m, a, r = (np.broadcast_to(x, shape).ravel() for x in (mass, amplitude, re_f))
+    for name, values in (('mass M', m), ('amplitude A', a), ('re_f', r)):
+        if not np.all(np.isfinite(values) & (values > 0)):
+            raise FlappingInputError(f'{name} must be finite and > 0 everywhere')
+    top = a * speed_range[1]
+    if not (math.isfinite(v0) and 0 < v0 < np.min(top)):
+        raise FlappingInputError(
+            f'initial speed v0 must be > 0 and below {speed_range[1]:g} A, got {v0!r}')
+    lam0 = np.exp(stationary_log_multiplier(m, a, r, c))
+    strouhal, mean_speed, multiplier = (np.full(m.size, np.nan) for _ in range(3))
+    if n_steps is None:
+        groups = _group_by_steps(_steps_for_bound(rate_bound(top, m, a, r, c)))
+    else:
+        groups = {int(n_steps): np.arange(m.size)}
+    fraction = np.linspace(0.0, 1.0, n_grid)[None, :]
+    for steps_here, idx in groups.items():
+        mi, ai, ri = m[idx, None], a[idx, None], r[idx, None]
+        speeds = v0 * (top[idx, None] / v0) ** fraction  # speeds[:, 0] == v0
+        p, _ = half_stroke_map(speeds, mi, ai, ri, c, steps_here)
+        g = p - speeds
+        up = g[:, 0] > 0
+        crossing = g[:, 1:] <= 0
+        has_root = up & crossing.any(axis=1)
+        j = np.argmax(crossing, axis=1) + 1
+        rows = np.arange(idx.size)
+        lo = np.where(has_root, speeds[rows, j - 1], np.nan)
+        hi = np.where(has_root, speeds[rows, j], np.nan)
+        g_lo = np.where(has_root, g[rows, j - 1], np.nan)
+        stationary = ~up & (lam0[idx] < 1.0)
+        # Slowing down although v = 0 is unstable: a stable branch lies in (0, v0).
+        tiny = ~up & ~stationary
+        if np.any(tiny):
+            lo[tiny], hi[tiny] = 1e-6 * v0, v0
+            p_tiny, _ = half_stroke_map(lo[tiny], mi[tiny, 0], ai[tiny, 0], ri[tiny, 0], c,
+                                        steps_here)
+            g_lo[tiny] = p_tiny - lo[tiny]
+        sel = np.nonzero(np.isfinite(lo))[0]
+        if sel.size:
+            roots = _refine_roots(lo[sel], hi[sel], g_lo[sel], mi[sel, 0], ai[sel, 0],
+                                  ri[sel, 0], c, steps_here)
+            h = 1e-5 * np.maximum(roots, 1e-3)
+            probe = np.stack([roots - h, roots, roots + h], axis=1)
+            pp, mean = half_stroke_map(probe, mi[sel], ai[sel], ri[sel], c, steps_here)
+            target = idx[sel]
+            multiplier[target] = (pp[:, 2] - pp[:, 0]) / (2 * h)
+            mean_speed[target] = mean[:, 1]
+            strouhal[target] = 2.0 * a[target] / mean[:, 1]
+        strouhal[idx[stationary]] = np.inf
+        mean_speed[idx[stationary]] = 0.0
+    re_u = r * mean_speed / a
+    return TerminalBatch(*(x.reshape(shape) for x in (strouhal, mean_speed, re_u, multiplier,
+                                                       lam0)))

@@ -140,3 +140,43 @@ def launch(ros_env):
 def venv_bin(name):
     """Path of a console script installed next to this Python (the project's venv)."""
     return os.path.join(os.path.dirname(sys.executable), name)
+
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+@pytest.fixture(scope='session')
+def colcon_install(tmp_path_factory):
+    """Build this package with colcon in a temporary workspace, as a ROS user would.
+
+    Returns the install prefix of the package (``<ws>/install/flapping_ros``, a pathlib.Path).
+    The sources are copied (tracked files only), so the build writes nothing into the repo.
+    """
+    import shutil
+
+    ws = tmp_path_factory.mktemp('colcon_ws')
+    src = ws / 'src' / 'flapping_ros'
+    files = subprocess.run(['git', 'ls-files', '--cached', '--others', '--exclude-standard'],
+                           cwd=REPO, capture_output=True, text=True, check=True).stdout.split()
+    for name in files:
+        if not os.path.exists(os.path.join(REPO, name)):
+            continue
+        target = src / name
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(os.path.join(REPO, name), target)
+    colcon = os.path.join(os.path.dirname(sys.executable), 'colcon')
+    result = subprocess.run([colcon, 'build', '--base-paths', 'src'], cwd=ws,
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, f'colcon build failed:\n{result.stdout}\n{result.stderr}'
+    return ws / 'install' / 'flapping_ros'
+
+
+def installed_env(prefix, base_env):
+    """Environment of a shell that sourced the colcon install (prefix paths prepended)."""
+    env = dict(base_env)
+    env['AMENT_PREFIX_PATH'] = os.pathsep.join(
+        p for p in (str(prefix), base_env.get('AMENT_PREFIX_PATH')) if p)
+    site = prefix / 'lib' / f'python{sys.version_info.major}.{sys.version_info.minor}' / 'site-packages'
+    env['PYTHONPATH'] = os.pathsep.join(p for p in (str(site), base_env.get('PYTHONPATH')) if p)
+    env['PATH'] = os.pathsep.join((os.path.dirname(sys.executable), base_env.get('PATH', '')))
+    return env

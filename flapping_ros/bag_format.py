@@ -1,0 +1,655 @@
+"""rosbag2-compatible MCAP bags: writing, and reading that survives a torn tail (no ROS import).
+
+A bag is what rosbag2's MCAP storage plugin (ROS 2 Jazzy) writes: a directory holding
+``metadata.yaml`` (``rosbag2_bagfile_information``, version 9) and ``<name>_0.mcap`` with
+
+* the ``ros2`` profile in the header; one schema per message type, named like
+  ``nav_msgs/msg/Odometry``, encoding ``ros2msg``: the type's ``.msg`` text followed by every
+  dependency, each after a line of 80 ``=`` and a line ``MSG: pkg/Type`` (rosbag2's layout);
+* one channel per topic, message encoding ``cdr``, channel metadata ``offered_qos_profiles``
+  (the publishers' QoS as a YAML list, rosbag2's format) and ``topic_type_hash`` (RIHS01);
+* messages with log time = reception time and publish time = the publisher's source time [ns];
+* chunk compression (zstd or lz4), and at close a metadata record ``rosbag2`` holding the
+  serialized bag metadata, then the summary section (statistics, chunk indexes).
+
+:class:`BagReader` reads such bags, plain ``.mcap`` files and bags whose recorder was killed:
+it reads record by record and stops cleanly before a record that was only partly written, so
+everything in complete chunks is recovered.
+"""
+import dataclasses
+import datetime
+import heapq
+import os
+import re
+import struct
+import zlib
+from pathlib import Path
+
+import yaml
+
+from .errors import FlappingInputError
+
+PROFILE = 'ros2'
+SCHEMA_ENCODING = 'ros2msg'
+MESSAGE_ENCODING = 'cdr'
+STORAGE_IDENTIFIER = 'mcap'
+METADATA_VERSION = 9
+ROS_DISTRO = 'jazzy'
+METADATA_FILE = 'metadata.yaml'
+#: rosbag2's separator before each dependency of a ``ros2msg`` schema.
+DEFINITION_DELIMITER = '=' * 80 + '\n'
+#: RMW_DURATION_INFINITE as rosbag2 writes it ({sec, nsec}).
+INFINITE_DURATION = {'sec': 9223372036, 'nsec': 854775807}
+
+_MAGIC = b'\x89MCAP0\r\n'
+_OP_HEADER, _OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK = 1, 2, 3, 4, 5, 6
+_OP_METADATA, _OP_DATA_END = 0x0C, 0x0F
+_PRIMITIVES = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16',
+               'uint16', 'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring'}
+# Field types of a .msg ("foo_msgs/Bar" in "foo_msgs/Bar[] bar"), as rosbag2 matches them.
+_MSG_FIELD_TYPE = re.compile(r'(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+')
+_IDL_INCLUDE = re.compile(r'(?:^|\n)#include\s+(?:"|<)([a-zA-Z0-9_/]+)\.idl(?:"|>)')
+_QOS_KEYS = ('history', 'depth', 'reliability', 'durability', 'deadline', 'lifespan',
+             'liveliness', 'liveliness_lease_duration', 'avoid_ros_namespace_conventions')
+
+
+# --- message definitions --------------------------------------------------------------------
+def _split_type(type_name):
+    parts = type_name.split('/')
+    if len(parts) == 2:
+        return parts[0], 'msg', parts[1]
+    if len(parts) == 3:
+        return tuple(parts)
+    raise FlappingInputError(f'message type {type_name!r} is not of the form pkg/msg/Type')
+
+
+def _default_share_directory(package):
+    from ament_index_python.packages import (PackageNotFoundError,
+                                             get_package_share_directory)
+    try:
+        return get_package_share_directory(package)
+    except PackageNotFoundError:
+        raise FlappingInputError(
+            f'package {package!r} is not in the ament index; set AMENT_PREFIX_PATH to the '
+            'prefix that has it (for this venv: AMENT_PREFIX_PATH=$VIRTUAL_ENV)') from None
+
+
+def message_definition(type_name, share_directory=_default_share_directory):
+    """The complete definition of ``type_name`` as rosbag2 stores it: ``(encoding, text)``.
+
+    ``ros2msg``: the ``.msg`` text, then each dependency not yet included (depth first, in
+    sorted order, as rosbag2's LocalMessageDefinitionSource does) after the delimiter line and
+    ``MSG: pkg/Type``. Falls back to ``ros2idl`` when a type has no ``.msg`` file.
+    ``share_directory(package) -> path`` locates a package's share directory.
+    """
+    cache = {}
+
+    def load(name, extension):
+        package, namespace, short = _split_type(name)
+        path = os.path.join(share_directory(package), namespace, short + extension)
+        if (name, extension) not in cache:
+            try:
+                with open(path, encoding='utf-8') as stream:
+                    cache[name, extension] = stream.read()
+            except OSError:
+                return None, package
+        return cache[name, extension], package
+
+    def dependencies(text, package, extension):
+        if extension == '.idl':
+            return sorted(set(_IDL_INCLUDE.findall(text)))
+        found = set()
+        for field_type in _MSG_FIELD_TYPE.findall(text):
+            if field_type in _PRIMITIVES:
+                continue
+            found.add(field_type if '/' in field_type else f'{package}/{field_type}')
+        return sorted(found)
+
+    def expand(name, extension, tag, seen, depth):
+        if depth <= 0:
+            raise FlappingInputError(f'definition of {type_name} nests too deeply')
+        text, package = load(name, extension)
+        if text is None:
+            raise FileNotFoundError(name)
+        result = text
+        for dependency in dependencies(text, package, extension):
+            if dependency not in seen:
+                seen.add(dependency)
+                result += '\n' + DEFINITION_DELIMITER + f'{tag}: {dependency}\n'
+                result += expand(dependency, extension, tag, seen, depth - 1)
+        return result
+
+    try:
+        return SCHEMA_ENCODING, expand(type_name, '.msg', 'MSG', set(), 50)
+    except FileNotFoundError:
+        pass
+    try:
+        body = expand(type_name, '.idl', 'IDL', set(), 50)
+    except FileNotFoundError as missing:
+        raise FlappingInputError(
+            f'no .msg or .idl definition of {missing} found for {type_name}') from None
+    return 'ros2idl', DEFINITION_DELIMITER + f'IDL: {type_name}\n' + body
+
+
+def type_description_hash(type_name, share_directory=_default_share_directory):
+    """The RIHS01 type hash of ``type_name`` from its generated ``.json`` (``''`` if unknown)."""
+    import json
+    try:
+        package, namespace, short = _split_type(type_name)
+        path = os.path.join(share_directory(package), namespace, short + '.json')
+        with open(path, encoding='utf-8') as stream:
+            hashes = json.load(stream)['type_hashes']
+    except (OSError, KeyError, ValueError, FlappingInputError):
+        return ''
+    for entry in hashes:
+        if entry.get('type_name') == type_name:
+            return entry.get('hash_string', '')
+    return ''
+
+
+# --- QoS ------------------------------------------------------------------------------------
+class _PlainDumper(yaml.SafeDumper):
+    """A YAML dumper that writes repeated values out instead of as anchors and aliases."""
+
+    def ignore_aliases(self, data):
+        return True
+
+
+def _dump_yaml(data, stream=None):
+    return yaml.dump(data, stream, Dumper=_PlainDumper, sort_keys=False,
+                     default_flow_style=False)
+
+
+def _ordered_qos(profile):
+    return {key: profile[key] for key in _QOS_KEYS if key in profile}
+
+
+def qos_profiles_to_yaml(profiles):
+    """rosbag2's (version 9) text of a list of QoS dicts, for the channel metadata."""
+    return _dump_yaml([_ordered_qos(profile) for profile in profiles])
+
+
+def qos_profiles_from_yaml(text):
+    """Parse ``offered_qos_profiles`` (rosbag2 text, any version) into a list of dicts."""
+    if not text:
+        return []
+    try:
+        data = yaml.safe_load(text) if isinstance(text, str) else text
+    except yaml.YAMLError:
+        return []
+    return [dict(item) for item in data if isinstance(item, dict)] if isinstance(data, list) else []
+
+
+# --- writing --------------------------------------------------------------------------------
+@dataclasses.dataclass
+class TopicInfo:
+    """One topic of a bag: its type, definition, the publishers' QoS and its message count."""
+
+    name: str
+    type: str
+    qos_profiles: list
+    type_hash: str = ''
+    definition_encoding: str = SCHEMA_ENCODING
+    definition: str = ''
+    message_count: int = 0
+    serialization_format: str = MESSAGE_ENCODING
+
+    def metadata_entry(self):
+        """This topic's ``topics_with_message_count`` entry of metadata.yaml (version 9)."""
+        return {'topic_metadata': {
+            'name': self.name, 'type': self.type,
+            'serialization_format': self.serialization_format,
+            'offered_qos_profiles': [_ordered_qos(p) for p in self.qos_profiles],
+            'type_description_hash': self.type_hash},
+            'message_count': self.message_count}
+
+
+def default_bag_name(now=None):
+    """``flapping_YYYY_MM_DD-HH_MM_SS`` (rosbag2 names its bags the same way)."""
+    now = now or datetime.datetime.now()
+    return now.strftime('flapping_%Y_%m_%d-%H_%M_%S')
+
+
+def bag_metadata(topics, files, ros_distro=ROS_DISTRO, custom_data=None):
+    """The ``rosbag2_bagfile_information`` mapping (version 9) for ``topics`` and ``files``.
+
+    ``files``: list of (relative path, start ns, end ns, message count).
+    """
+    start = min((f[1] for f in files if f[3]), default=0)
+    end = max((f[2] for f in files if f[3]), default=0)
+    count = sum(f[3] for f in files)
+    return {
+        'version': METADATA_VERSION,
+        'storage_identifier': STORAGE_IDENTIFIER,
+        'duration': {'nanoseconds': end - start if count else 0},
+        'starting_time': {'nanoseconds_since_epoch': start},
+        'message_count': count,
+        'topics_with_message_count': [t.metadata_entry() for t in topics],
+        'compression_format': '',
+        'compression_mode': '',
+        'relative_file_paths': [f[0] for f in files],
+        'files': [{'path': f[0], 'starting_time': {'nanoseconds_since_epoch': f[1]},
+                   'duration': {'nanoseconds': f[2] - f[1] if f[3] else 0},
+                   'message_count': f[3]} for f in files],
+        'custom_data': custom_data,
+        'ros_distro': ros_distro,
+    }
+
+
+class BagWriter:
+    """Writes one rosbag2 bag directory (``metadata.yaml`` + ``<name>_0.mcap``).
+
+    ``compression``: ``'zstd'``, ``'lz4'`` or ``'none'`` (per chunk). A chunk is closed when it
+    exceeds ``chunk_size`` bytes or on :meth:`flush`; completed chunks are on disk, so a killed
+    writer loses only the chunk in progress. :meth:`close` writes the summary and metadata.
+    """
+
+    def __init__(self, directory, compression='zstd', chunk_size=256 * 1024,
+                 library='flapping_ros'):
+        from mcap.writer import CompressionType, Writer
+
+        kinds = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
+                 'none': CompressionType.NONE}
+        if compression not in kinds:
+            raise FlappingInputError(
+                f'compression {compression!r} unknown; choose one of {", ".join(kinds)}')
+        self.directory = Path(directory)
+        if self.directory.exists():
+            raise FlappingInputError(
+                f'output {self.directory} already exists; choose another name with -o '
+                'or remove it')
+        try:
+            self.directory.mkdir(parents=True)
+        except OSError as error:
+            raise FlappingInputError(f'cannot create {self.directory}: {error.strerror}') from None
+        self.file_name = f'{self.directory.name}_0.mcap'
+        self.path = self.directory / self.file_name
+        self._stream = open(self.path, 'wb')
+        self._writer = Writer(self._stream, chunk_size=chunk_size, compression=kinds[compression])
+        self._writer.start(profile=PROFILE, library=library)
+        self._writer.flush()
+        self.topics = {}
+        self._channels = {}
+        self._schemas = {}
+        self.start_time = None
+        self.end_time = 0
+        self.message_count = 0
+        self.closed = False
+
+    def add_topic(self, info):
+        """Register a :class:`TopicInfo`; returns its channel id (schema shared per type)."""
+        if info.name in self.topics:
+            return self._channels[info.name]
+        schema_id = self._schemas.get(info.type)
+        if schema_id is None:
+            schema_id = self._writer.register_schema(
+                name=info.type, encoding=info.definition_encoding,
+                data=info.definition.encode('utf-8'))
+            self._schemas[info.type] = schema_id
+        channel_id = self._writer.register_channel(
+            topic=info.name, message_encoding=info.serialization_format, schema_id=schema_id,
+            metadata={'offered_qos_profiles': qos_profiles_to_yaml(info.qos_profiles),
+                      'topic_type_hash': info.type_hash})
+        self.topics[info.name] = info
+        self._channels[info.name] = channel_id
+        return channel_id
+
+    def write(self, topic, data, log_time, publish_time=None, sequence=0):
+        """Append one serialized (CDR) message; times in ns since the epoch."""
+        info = self.topics[topic]
+        self._writer.add_message(self._channels[topic], log_time, data,
+                                 log_time if publish_time is None else publish_time,
+                                 sequence & 0xFFFFFFFF)
+        info.message_count += 1
+        self.message_count += 1
+        if self.start_time is None or log_time < self.start_time:
+            self.start_time = log_time
+        if log_time > self.end_time:
+            self.end_time = log_time
+
+    def flush(self):
+        """Close the chunk in progress and hand everything to the operating system."""
+        if not self.closed:
+            self._writer.flush()
+
+    def metadata(self):
+        files = [(self.file_name, self.start_time or 0, self.end_time, self.message_count)]
+        return bag_metadata(list(self.topics.values()), files)
+
+    def close(self):
+        """Write the rosbag2 metadata record and the summary, then ``metadata.yaml``."""
+        if self.closed:
+            return
+        metadata = self.metadata()
+        self._writer.add_metadata('rosbag2', {
+            'serialized_metadata': _dump_yaml(metadata)})
+        self._writer.finish()
+        self._stream.close()
+        self.closed = True
+        write_metadata_yaml(self.directory, metadata)
+
+
+def write_metadata_yaml(directory, metadata):
+    """Write ``metadata.yaml`` atomically (temporary file, then rename)."""
+    path = Path(directory) / METADATA_FILE
+    temporary = path.with_suffix('.yaml.tmp')
+    with open(temporary, 'w', encoding='utf-8') as stream:
+        _dump_yaml({'rosbag2_bagfile_information': metadata}, stream)
+    os.replace(temporary, path)
+
+
+# --- reading --------------------------------------------------------------------------------
+@dataclasses.dataclass(frozen=True)
+class RawMessage:
+    """One recorded message: topic, log (reception) and publish time [ns], CDR bytes."""
+
+    topic: str
+    log_time: int
+    publish_time: int
+    sequence: int
+    data: bytes
+
+
+def _read_string(buffer, offset):
+    (length,) = struct.unpack_from('<I', buffer, offset)
+    start = offset + 4
+    return bytes(buffer[start:start + length]).decode('utf-8'), start + length
+
+
+def _read_map(buffer, offset):
+    (length,) = struct.unpack_from('<I', buffer, offset)
+    end = offset + 4 + length
+    offset += 4
+    result = {}
+    while offset < end:
+        key, offset = _read_string(buffer, offset)
+        value, offset = _read_string(buffer, offset)
+        result[key] = value
+    return result, end
+
+
+def _decompress(compression, data, size):
+    if compression == '':
+        return data
+    if compression == 'zstd':
+        import zstandard
+        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+    if compression == 'lz4':
+        import lz4.frame
+        return lz4.frame.decompress(data)
+    raise ValueError(f'unsupported chunk compression {compression!r}')
+
+
+class BagReader:
+    """Read a bag directory, or one ``.mcap`` file, record by record.
+
+    Opening checks the input and lists the topics (scanning the file once if it has no summary,
+    e.g. after the recorder was killed). Every problem is a one-line FlappingInputError that
+    says which problem and what to do; a torn tail is not an error: ``complete`` is False and
+    ``warnings`` says how much was recovered.
+    """
+
+    def __init__(self, path):
+        self.path = Path(path)
+        self.warnings = []
+        self.metadata = None
+        self.mcap_path = self._locate()
+        self.size = self.mcap_path.stat().st_size
+        self.profile = None
+        self.library = None
+        self.complete = False
+        self.torn_at = None
+        self.topics = {}
+        self._schemas = {}
+        self._channels = {}
+        self._scan_topics()
+
+    # -- locating and checking the input --
+    def _locate(self):
+        path = self.path
+        if not path.exists():
+            raise FlappingInputError(
+                f'{path}: no such file or directory; give a bag directory written by '
+                '`flapping-ros record` (or its .mcap file)')
+        if path.is_file():
+            if path.name == METADATA_FILE:
+                return self._locate_in(path.parent)
+            return path
+        return self._locate_in(path)
+
+    def _locate_in(self, directory):
+        meta_path = directory / METADATA_FILE
+        if meta_path.exists():
+            try:
+                with open(meta_path, encoding='utf-8') as stream:
+                    info = yaml.safe_load(stream)['rosbag2_bagfile_information']
+                files = [directory / Path(p).name for p in info['relative_file_paths']]
+                self.metadata = info
+            except (OSError, yaml.YAMLError, KeyError, TypeError) as error:
+                self.warnings.append(f'{meta_path} is unreadable ({type(error).__name__}); '
+                                     'reading the .mcap file instead')
+                files = []
+            if len(files) > 1:
+                raise FlappingInputError(
+                    f'{directory}: split bags ({len(files)} files) are not supported; '
+                    'record without splitting')
+            if files and files[0].exists():
+                if info.get('storage_identifier', STORAGE_IDENTIFIER) != STORAGE_IDENTIFIER:
+                    raise FlappingInputError(
+                        f'{directory}: storage {info.get("storage_identifier")!r} is not MCAP; '
+                        'convert it with `ros2 bag convert` to mcap')
+                return files[0]
+        candidates = sorted(directory.glob('*.mcap'))
+        if not candidates:
+            raise FlappingInputError(
+                f'{directory}: no .mcap file in this directory, so it is not an MCAP bag; '
+                'give the directory written by `flapping-ros record`')
+        if len(candidates) > 1:
+            raise FlappingInputError(
+                f'{directory}: {len(candidates)} .mcap files and no usable metadata.yaml; '
+                'give one of the .mcap files directly')
+        return candidates[0]
+
+    # -- record level --
+    def _records(self):
+        """Yield (offset, opcode, body) of every complete top-level record; stops at a tear."""
+        where = self.mcap_path
+        if self.size == 0:
+            raise FlappingInputError(
+                f'{where}: empty file (0 bytes); the recorder wrote nothing, record again')
+        with open(where, 'rb') as stream:
+            magic = stream.read(8)
+            if magic != _MAGIC:
+                if len(magic) < 8 and _MAGIC.startswith(magic):
+                    raise FlappingInputError(
+                        f'{where}: truncated to {self.size} bytes before the MCAP header; '
+                        'nothing was recorded, record again')
+                raise FlappingInputError(
+                    f'{where}: not an MCAP file (bad magic bytes); give a bag written by '
+                    '`flapping-ros record` or `ros2 bag record -s mcap`')
+            offset = 8
+            while True:
+                head = stream.read(9)
+                if len(head) < 9:
+                    self.torn_at = offset
+                    return
+                opcode, length = struct.unpack('<BQ', head)
+                if offset + 9 + length > self.size:
+                    self.torn_at = offset
+                    return
+                body = stream.read(length)
+                yield offset, opcode, body
+                offset += 9 + length
+                if opcode == _OP_FOOTER:
+                    self.complete = stream.read(8) == _MAGIC
+                    if not self.complete:
+                        self.torn_at = offset
+                    return
+
+    def _inner_records(self, offset, body):
+        """Decompress a chunk body; yields (opcode, record bytes view)."""
+        try:
+            (_, _, size, crc) = struct.unpack_from('<QQQI', body, 0)
+            compression, position = _read_string(body, 28)
+            (length,) = struct.unpack_from('<Q', body, position)
+            data = _decompress(compression, body[position + 8:position + 8 + length], size)
+        except Exception as error:  # noqa: BLE001 - any decoding failure means a damaged chunk
+            raise FlappingInputError(
+                f'{self.mcap_path}: corrupt chunk at byte {offset} ({type(error).__name__}: '
+                f'{error}); the file is damaged, record again') from None
+        if crc and zlib.crc32(data) != crc:
+            raise FlappingInputError(
+                f'{self.mcap_path}: corrupt chunk at byte {offset} (CRC mismatch); the file '
+                'is damaged, record again')
+        view = memoryview(data)
+        position, end = 0, len(data)
+        while position + 9 <= end:
+            opcode, length = struct.unpack_from('<BQ', data, position)
+            start = position + 9
+            position = start + length
+            if position > end:
+                raise FlappingInputError(
+                    f'{self.mcap_path}: corrupt chunk at byte {offset} (record overruns the '
+                    'chunk); the file is damaged, record again')
+            yield opcode, view[start:position]
+
+    def _handle_definition(self, opcode, body):
+        if opcode == _OP_SCHEMA:
+            (schema_id,) = struct.unpack_from('<H', body, 0)
+            name, position = _read_string(body, 2)
+            encoding, position = _read_string(body, position)
+            (length,) = struct.unpack_from('<I', body, position)
+            text = bytes(body[position + 4:position + 4 + length]).decode('utf-8', 'replace')
+            self._schemas[schema_id] = (name, encoding, text)
+        elif opcode == _OP_CHANNEL:
+            (channel_id, schema_id) = struct.unpack_from('<HH', body, 0)
+            topic, position = _read_string(body, 4)
+            encoding, position = _read_string(body, position)
+            metadata, _ = _read_map(body, position)
+            if channel_id in self._channels:
+                return
+            name, schema_encoding, text = self._schemas.get(schema_id, ('', '', ''))
+            info = self.topics.get(topic)
+            if info is None:
+                info = TopicInfo(
+                    name=topic, type=name,
+                    qos_profiles=qos_profiles_from_yaml(metadata.get('offered_qos_profiles')),
+                    type_hash=metadata.get('topic_type_hash', ''),
+                    definition_encoding=schema_encoding, definition=text,
+                    serialization_format=encoding)
+                self.topics[topic] = info
+            self._channels[channel_id] = info
+
+    def _all_records(self):
+        """Yield (opcode, body, chunk start time) of the records, chunks opened.
+
+        Each chunk is announced by ``(_OP_CHUNK, None, its earliest log time)`` before the
+        records inside it; records outside chunks have chunk start time None.
+        """
+        in_summary = False
+        for offset, opcode, body in self._records():
+            if in_summary:
+                # The summary repeats schemas and channels (also those without messages).
+                if opcode in (_OP_SCHEMA, _OP_CHANNEL):
+                    yield opcode, body, None
+                continue
+            if opcode == _OP_CHUNK:
+                (start_time,) = struct.unpack_from('<Q', body, 0)
+                yield _OP_CHUNK, None, start_time
+                for inner, record in self._inner_records(offset, body):
+                    yield inner, record, start_time
+            elif opcode == _OP_HEADER:
+                self.profile, position = _read_string(body, 0)
+                self.library, _ = _read_string(body, position)
+            elif opcode == _OP_DATA_END:
+                in_summary = True
+            elif not in_summary:
+                yield opcode, body, None
+
+    def _scan_topics(self):
+        counts = {}
+        last_log = 0
+        for opcode, body, _ in self._all_records():
+            if opcode == _OP_MESSAGE:
+                (channel_id, _, log_time) = struct.unpack_from('<HIQ', body, 0)
+                counts[channel_id] = counts.get(channel_id, 0) + 1
+                last_log = max(last_log, log_time)
+            elif opcode in (_OP_SCHEMA, _OP_CHANNEL):
+                self._handle_definition(opcode, body)
+        for channel_id, info in self._channels.items():
+            info.message_count = counts.get(channel_id, 0)
+        if self.profile is None:
+            raise FlappingInputError(
+                f'{self.mcap_path}: truncated before the end of the MCAP header; nothing was '
+                'recorded, record again')
+        if self.profile != PROFILE or any(
+                t.serialization_format != MESSAGE_ENCODING for t in self.topics.values()):
+            raise FlappingInputError(
+                f'{self.mcap_path}: not a ROS 2 bag (profile {self.profile!r}, encodings '
+                f'{sorted({t.serialization_format for t in self.topics.values()})}); give a '
+                'bag recorded from ROS 2 (cdr messages)')
+        self.message_count = sum(counts.values())
+        if not self.complete:
+            lost = self.size - (self.torn_at or self.size)
+            self.warnings.append(
+                f'{self.mcap_path} was not closed (recorder killed?): recovered '
+                f'{self.message_count} messages from complete chunks, {lost} bytes at the end '
+                'were incomplete and skipped')
+        self.last_log_time = last_log
+
+    # -- messages --
+    def messages(self, topics=None, in_log_time_order=True):
+        """Yield :class:`RawMessage` of the given topics (all by default), by log time.
+
+        Lazy, chunk by chunk: a message is held back only until the next chunk starts later
+        than it (chunks carry their earliest log time), so memory stays about one chunk.
+        """
+        wanted = None if topics is None else set(topics)
+        pending = []
+        counter = 0
+        for opcode, body, chunk_start in self._all_records():
+            if opcode == _OP_CHUNK:
+                while pending and pending[0][0] < chunk_start:
+                    yield heapq.heappop(pending)[2]
+            elif opcode == _OP_MESSAGE:
+                (channel_id, sequence, log_time, publish_time) = struct.unpack_from(
+                    '<HIQQ', body, 0)
+                info = self._channels.get(channel_id)
+                if info is None or (wanted is not None and info.name not in wanted):
+                    continue
+                message = RawMessage(info.name, log_time, publish_time, sequence,
+                                     bytes(body[22:]))
+                if in_log_time_order:
+                    counter += 1
+                    heapq.heappush(pending, (log_time, counter, message))
+                else:
+                    yield message
+            elif opcode in (_OP_SCHEMA, _OP_CHANNEL):
+                self._handle_definition(opcode, body)
+        while pending:
+            yield heapq.heappop(pending)[2]
+
+    def metadata_records(self):
+        """Yield (name, dict) of every MCAP metadata record (e.g. rosbag2's)."""
+        for opcode, body, _ in self._all_records():
+            if opcode == _OP_METADATA:
+                name, position = _read_string(body, 0)
+                data, _ = _read_map(body, position)
+                yield name, data
+
+    def summary(self):
+        """A short dict for people: path, complete, message counts per topic."""
+        return {'path': str(self.mcap_path), 'complete': self.complete,
+                'messages': self.message_count,
+                'topics': {t.name: {'type': t.type, 'count': t.message_count}
+                           for t in self.topics.values()}}
+
+
+def open_bag(path):
+    """Open ``path`` (bag directory or .mcap) as a :class:`BagReader`."""
+    return BagReader(path)
+
+
+__all__ = ['BagReader', 'BagWriter', 'RawMessage', 'TopicInfo', 'bag_metadata',
+           'default_bag_name', 'message_definition', 'open_bag', 'qos_profiles_from_yaml',
+           'qos_profiles_to_yaml', 'type_description_hash', 'write_metadata_yaml']

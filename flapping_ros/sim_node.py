@@ -1,0 +1,557 @@
+"""``flapping_sim``: the live heaving-plate rig as a ROS 2 node (``ros2 run flapping_ros sim``).
+
+A thin adapter: the physics is :class:`flapping_ros.live_rig.LiveRig` (eq. 2.3 in fixed RK4
+steps), the pacing :class:`flapping_ros.realtime.RealTimeSchedule`, the parameters
+:mod:`flapping_ros.sim_parameters`. This module only turns them into ROS interfaces.
+
+Topics (relative names, so ``__ns`` and remapping work): ``odom`` (nav_msgs/Odometry, frame
+``odom``, child ``plate``; x forward, z = the paper's heave y, SI), ``wrench/lift``,
+``wrench/drag``, ``wrench/aero`` (geometry_msgs/WrenchStamped, frame ``plate``, N for the whole
+span), ``diagnostics`` (diagnostic_msgs/DiagnosticArray, low rate), ``rig/parameters``
+(rcl_interfaces/ParameterEvent, reliable + transient local: the complete effective parameter set
+at start, whenever a change takes effect, and at each reset) and ``/clock``. Every stamp is the
+simulation time. Services ``~/reset`` (std_srvs/Trigger) and ``~/pause`` (std_srvs/SetBool).
+
+Threads: the executor (main thread) serves parameters and services; a pacing thread ticks at
+``publish_rate_hz`` on absolute deadlines, advances the physics to the step due at
+(wall time x real_time_factor) and publishes. A lock keeps the two apart, so every change
+lands between two physics steps.
+"""
+import math
+import os
+import signal
+import sys
+import threading
+import time
+import traceback
+
+import rclpy
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import (FloatingPointRange, ParameterDescriptor, ParameterEvent,
+                                ParameterType, SetParametersResult)
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock
+from std_srvs.srv import SetBool, Trigger
+
+from .cli import OneLineArgumentParser, report_error
+from .constants import CONSTANT_SPECS, load_yaml_mapping
+from .errors import FlappingInputError
+from .live_rig import LiveRig
+from .realtime import RealTimeSchedule
+from .sim_parameters import SIM_PARAMETERS, SimSettings
+
+NODE_NAME = 'flapping_sim'
+#: Share of each publish period the physics may use; the rest is for publishing and services.
+STEP_BUDGET_FRACTION = 0.7
+#: Seconds between status lines in the log, and between "cannot keep up" warnings.
+STATUS_PERIOD = 10.0
+WARN_PERIOD = 5.0
+
+STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+#: rig/parameters: a late joiner (a recorder) gets the parameters in force at once.
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Names rclpy declares itself; allowed in parameter files without a warning.
+_RCLPY_PARAMETERS = ('use_sim_time', 'start_type_description_service')
+
+
+def _descriptor(spec):
+    """A ROS ParameterDescriptor for a ParameterSpec."""
+    descriptor = ParameterDescriptor(name=spec.name, description=spec.description,
+                                     read_only=spec.read_only)
+    if spec.kind == 'bool':
+        descriptor.type = ParameterType.PARAMETER_BOOL
+        return descriptor
+    descriptor.type = ParameterType.PARAMETER_DOUBLE
+    descriptor.floating_point_range = [FloatingPointRange(from_value=float(spec.low),
+                                                          to_value=float(spec.high), step=0.0)]
+    if spec.name in CONSTANT_SPECS and not CONSTANT_SPECS[spec.name][3]:
+        descriptor.additional_constraints = f'> {spec.low:g} (lower bound excluded)'
+    elif spec.name == 'dt':
+        descriptor.additional_constraints = '1/dt must be an integer'
+    return descriptor
+
+
+def _set_stamp(stamp, nanoseconds):
+    stamp.sec, stamp.nanosec = divmod(int(nanoseconds), 1_000_000_000)
+
+
+def _fmt(value):
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, float):
+        return f'{value:.9g}'
+    return str(value)
+
+
+class SimNode(Node):
+    """The live rig (see module docstring). ``stop`` is set when the node should end."""
+
+    def __init__(self, stop, context=None):
+        super().__init__(NODE_NAME, context=context)
+        self._stop = stop
+        self._failed = False
+        self._lock = threading.RLock()
+        requested = self._settings_from_overrides()
+        for name, spec in SIM_PARAMETERS.items():
+            self.declare_parameter(name, requested[name], _descriptor(spec), ignore_override=True)
+        self._requested = requested
+        self._rig = LiveRig(requested)
+        self._paused = False
+        self._wall_offset = time.time() - time.monotonic()
+        self._schedule = RealTimeSchedule(requested['frequency'] / requested['dt'],
+                                          requested['real_time_factor'], time.monotonic())
+        self._step_cost = 3e-5            # s per physics step, refined while running
+        self._window = _Window(time.monotonic(), 0)
+        self._next_diagnostics = 0.0
+        self._next_status = time.monotonic() + STATUS_PERIOD
+        self._next_warning = 0.0
+        self._fqn = self.get_fully_qualified_name()
+
+        self._odom_pub = self.create_publisher(Odometry, 'odom', STREAM_QOS)
+        self._wrench_pubs = [self.create_publisher(WrenchStamped, f'wrench/{part}', STREAM_QOS)
+                             for part in ('lift', 'drag', 'aero')]
+        self._clock_pub = self.create_publisher(Clock, '/clock', STREAM_QOS)
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
+        self._parameters_pub = self.create_publisher(ParameterEvent, 'rig/parameters',
+                                                     LATCHED_QOS)
+        self._build_messages()
+        self.create_service(Trigger, '~/reset', self._on_reset)
+        self.create_service(SetBool, '~/pause', self._on_pause)
+        self.add_pre_set_parameters_callback(self._coerce_numbers)
+        self.add_on_set_parameters_callback(self._validate)
+        self.add_post_set_parameters_callback(self._apply)
+        self._publish_parameters(self._rig.effective, self._rig.stamp_ns())
+        self._thread = threading.Thread(target=self._run, name='flapping_sim_pacing',
+                                        daemon=True)
+
+    # --- start-up -------------------------------------------------------------------------
+    def _settings_from_overrides(self):
+        """The requested settings from --params-file / -p, validated (FlappingInputError)."""
+        overrides = getattr(self, '_parameter_overrides', {})  # rclpy: parsed -p and files
+        values = {}
+        for name, parameter in overrides.items():
+            if name in SIM_PARAMETERS:
+                values[name] = parameter.value
+            elif name not in _RCLPY_PARAMETERS and not name.startswith('qos_overrides.'):
+                self.get_logger().warning(
+                    f'ignoring unknown parameter {name!r}; known: {", ".join(SIM_PARAMETERS)}')
+        try:
+            return SimSettings(values)
+        except FlappingInputError as error:
+            raise FlappingInputError(f'bad start-up parameter: {error}') from None
+
+    def start(self):
+        """Start the pacing thread (publishing)."""
+        s = self._rig.effective
+        self.get_logger().info(
+            f'rig ready: M={s["mass"]:g} A={s["amplitude"]:g} Re_f={s["re_f"]:g}, '
+            f'{s["chord"]:g} m x {s["span"]:g} m plate at {s["frequency"]:g} Hz in '
+            f'{s["density"]:g} kg/m^3; publishing at {s["publish_rate_hz"]:g} Hz, '
+            f'real_time_factor {s["real_time_factor"]:g}')
+        with self._lock:
+            now = time.monotonic()
+            self._schedule.anchor(now, self._rig.steps)
+            self._window = _Window(now, self._rig.steps)
+        self._thread.start()
+
+    def join(self, timeout=5.0):
+        if self._thread.is_alive():
+            self._thread.join(timeout)
+
+    @property
+    def failed(self):
+        """True if the pacing thread stopped on an unexpected error."""
+        return self._failed
+
+    def summary(self):
+        """One line on where the rig stopped."""
+        with self._lock:
+            stamp, stroke = self._rig.stamp_ns() * 1e-9, self._rig.stroke
+        return f'stopped at t = {stamp:.6f} s (stroke {stroke})'
+
+    def _build_messages(self):
+        self._stamp = Time()
+        self._odom = Odometry()
+        self._odom.header.frame_id, self._odom.child_frame_id = 'odom', 'plate'
+        self._odom.header.stamp = self._stamp
+        self._odom.pose.pose.orientation.w = 1.0   # the plate stays horizontal (theta = 0)
+        self._wrenches = []
+        for _ in self._wrench_pubs:
+            message = WrenchStamped()
+            message.header.frame_id = 'plate'
+            message.header.stamp = self._stamp
+            self._wrenches.append(message)
+        self._clock_msg = Clock()
+        self._clock_msg.clock = self._stamp
+
+    # --- parameters -----------------------------------------------------------------------
+    def _coerce_numbers(self, parameters):
+        """Pre-set: integers for float parameters (``ros2 param set ... re_f 100``) -> doubles."""
+        result = []
+        for parameter in parameters:
+            spec = SIM_PARAMETERS.get(parameter.name)
+            if (spec is not None and spec.kind == 'float'
+                    and parameter.type_ == Parameter.Type.INTEGER):
+                parameter = Parameter(parameter.name, Parameter.Type.DOUBLE,
+                                      float(parameter.value))
+            result.append(parameter)
+        return result
+
+    def _changes(self, parameters):
+        return {p.name: p.value for p in parameters if p.name in SIM_PARAMETERS}
+
+    def _validate(self, parameters):
+        """On-set: refuse anything that is not a valid complete set (the rig runs on)."""
+        changes = self._changes(parameters)
+        if not changes:
+            return SetParametersResult(successful=True)
+        try:
+            with self._lock:
+                candidate = self._requested.replace(**changes)
+                # Until the next stroke start the old amplitude is still in force.
+                candidate.replace(amplitude=self._rig.effective['amplitude'])
+        except FlappingInputError as error:
+            return SetParametersResult(successful=False, reason=' '.join(str(error).split()))
+        return SetParametersResult(successful=True)
+
+    def _apply(self, parameters):
+        """Post-set: everything takes effect now, except the amplitude (next stroke start)."""
+        changes = self._changes(parameters)
+        if not changes:
+            return
+        with self._lock:
+            self._requested = self._requested.replace(**changes)
+            old_rate = self._rig.effective['real_time_factor']
+            changed_now = self._rig.request(self._requested)
+            effective = self._rig.effective
+            if effective['real_time_factor'] != old_rate:
+                now = time.monotonic()
+                self._schedule.set_real_time_factor(effective['real_time_factor'], now,
+                                                    self._rig.steps)
+                self._window = _Window(now, self._rig.steps)
+            stamp = self._rig.stamp_ns()
+            pending = self._rig.pending_amplitude
+        if changed_now:
+            self._publish_parameters(effective, stamp)
+        text = ', '.join(f'{name}={_fmt(value)}' for name, value in changes.items())
+        when = (f'; amplitude {pending:g} at the next stroke start' if pending is not None
+                else '')
+        self.get_logger().info(f'set {text} at t = {stamp * 1e-9:.6f} s{when}')
+
+    def _publish_parameters(self, settings, stamp_ns):
+        event = ParameterEvent()
+        _set_stamp(event.stamp, stamp_ns)
+        event.node = self._fqn
+        event.new_parameters = [Parameter(name, value=value).to_parameter_msg()
+                                for name, value in settings.as_dict().items()]
+        self._parameters_pub.publish(event)
+
+    # --- services -------------------------------------------------------------------------
+    def _on_reset(self, request, response):
+        with self._lock:
+            step = self._rig.request_reset()
+            paused = self._paused
+        when = f't = {self._rig.stamp_ns(step) * 1e-9:.6f} s'
+        response.success = True
+        response.message = (f'reset at the next stroke start, {when}'
+                            + (' (rig paused: after resume)' if paused else ''))
+        self.get_logger().info(response.message)
+        return response
+
+    def _on_pause(self, request, response):
+        with self._lock:
+            now = time.monotonic()
+            stamp = self._rig.stamp_ns() * 1e-9
+            if request.data == self._paused:
+                response.message = f'already {"paused" if self._paused else "running"}'
+            elif request.data:
+                self._paused = True
+                response.message = f'paused at t = {stamp:.6f} s'
+            else:
+                self._paused = False
+                self._schedule.anchor(now, self._rig.steps)
+                self._window = _Window(now, self._rig.steps)
+                response.message = f'resumed at t = {stamp:.6f} s'
+        response.success = True
+        self.get_logger().info(response.message)
+        return response
+
+    # --- pacing thread --------------------------------------------------------------------
+    def _run(self):
+        """Tick on a grid of publish periods that starts at the schedule's anchor.
+
+        Each tick advances the physics to the step due at the tick's deadline (not at the
+        moment the thread woke up), so with an integer number of steps per tick the stamps are
+        exactly evenly spaced; a tick more than a period late is skipped, not bunched.
+        """
+        try:
+            last = (None, -1)
+            while not self._stop.is_set():
+                with self._lock:
+                    period = 1.0 / self._rig.effective['publish_rate_hz']
+                    origin = self._schedule.anchor_point[0]
+                now = time.monotonic()
+                k = int((now - origin) / period) + 1
+                if last[0] == (origin, period):
+                    k = max(k, last[1] + 1)
+                last = ((origin, period), k)
+                deadline = origin + k * period
+                if deadline > now and self._stop.wait(deadline - now):
+                    break
+                self._tick(deadline, period)
+        except Exception:  # a bug, not bad input: log it fully and stop the node
+            self.get_logger().error('rig loop failed:\n' + traceback.format_exc())
+            self._failed = True
+            self._stop.set()
+
+    def _tick(self, deadline, period):
+        with self._lock:
+            now = time.monotonic()
+            sample, events = None, ()
+            if not self._paused:
+                rig = self._rig
+                todo = self._schedule.due(deadline) - rig.steps
+                if todo > 0:
+                    n = min(todo, max(1, int(STEP_BUDGET_FRACTION * period / self._step_cost)))
+                    started = time.perf_counter()
+                    events = rig.advance(n)
+                    if n >= 8:
+                        cost = (time.perf_counter() - started) / n
+                        self._step_cost = 0.8 * self._step_cost + 0.2 * cost
+                    sample = rig.sample()
+                after = time.monotonic()
+                dropped = self._schedule.settle(after, rig.steps)
+                self._window.note(self._schedule.lag(after, rig.steps), dropped)
+            effective = self._rig.effective
+        for event in events:
+            self.get_logger().info(f'{event.kind} took effect at t = {event.stamp_ns * 1e-9:.6f} s')
+            self._publish_parameters(effective, event.stamp_ns)
+        if sample is not None:
+            self._publish_sample(sample, effective['publish_clock'])
+        if now >= self._next_diagnostics:
+            self._next_diagnostics = now + 1.0 / effective['diagnostics_rate_hz']
+            self._publish_diagnostics(now)
+
+    def _publish_sample(self, sample, publish_clock):
+        _set_stamp(self._stamp, sample.stamp_ns)
+        odom = self._odom
+        position, twist = odom.pose.pose.position, odom.twist.twist.linear
+        position.x, position.z = sample.position_m
+        twist.x, twist.z = sample.velocity_m_s
+        self._odom_pub.publish(odom)
+        for message, force, publisher in zip(self._wrenches,
+                                             (sample.lift_n, sample.drag_n, sample.aero_n),
+                                             self._wrench_pubs):
+            message.wrench.force.x, message.wrench.force.z = force
+            publisher.publish(message)
+        if publish_clock:
+            self._clock_pub.publish(self._clock_msg)
+
+    def _publish_diagnostics(self, now):
+        with self._lock:
+            rig, schedule = self._rig, self._schedule
+            settings, paused = rig.effective, self._paused
+            sample = rig.sample()
+            alpha, reynolds = rig.flow_state(sample)
+            window = self._window
+            achieved = window.real_time_factor(now, rig.steps, schedule.steps_per_sim_second)
+            keeping_up = paused or window.keeping_up(1.0 / settings['publish_rate_hz'])
+            lag = schedule.lag(now, rig.steps) if not paused else 0.0
+            dropped_s = schedule.dropped_steps / schedule.steps_per_sim_second
+            anchor_wall, anchor_steps = schedule.anchor_point
+            mean_speed = rig.stroke_average.mean_speed
+            strouhal = rig.stroke_average.strouhal(settings['amplitude'])
+            pending, reset_pending = rig.pending_amplitude, rig.reset_pending
+            self._window = _Window(now, rig.steps)
+        stamp = sample.stamp_ns
+        values = {
+            're_f': settings['re_f'], 'amplitude': settings['amplitude'],
+            'mass': settings['mass'], 'attack_angle': alpha,
+            'attack_angle_deg': math.degrees(alpha), 'reynolds': reynolds,
+            'stroke_count': sample.steps // rig.steps_per_period,
+            'stroke_averaged_speed': mean_speed,
+            'stroke_averaged_speed_m_s': mean_speed * settings.rig.speed_scale,
+            'strouhal': strouhal, 'sim_time': stamp * 1e-9, 'steps': sample.steps,
+            'real_time_factor': settings['real_time_factor'], 'achieved_real_time_factor': achieved,
+            'keeping_up': keeping_up, 'lag': lag, 'dropped_sim_time': dropped_s,
+            'paused': paused, 'amplitude_pending': 'none' if pending is None else pending,
+            'reset_pending': reset_pending, 'resets': rig.resets,
+            'anchor_sim_time': rig.stamp_ns(anchor_steps) * 1e-9,
+            'anchor_wall_time': anchor_wall + self._wall_offset,
+        }
+        status = DiagnosticStatus(name=f'{self._fqn}: rig', hardware_id=self._fqn)
+        if not keeping_up:
+            status.level = DiagnosticStatus.WARN
+            status.message = (f'not keeping up: real_time_factor {settings["real_time_factor"]:g} '
+                              f'requested, {achieved:.3g} achieved')
+        elif paused:
+            status.level, status.message = DiagnosticStatus.OK, 'paused'
+        else:
+            status.level = DiagnosticStatus.OK
+            status.message = ('stationary' if not mean_speed > 1e-6 * settings['amplitude']
+                              else f'flying, St {strouhal:.4g}')
+        status.values = [KeyValue(key=key, value=_fmt(value)) for key, value in values.items()]
+        array = DiagnosticArray(status=[status])
+        _set_stamp(array.header.stamp, stamp)
+        self._diagnostics_pub.publish(array)
+        if not keeping_up and now >= self._next_warning:
+            self._next_warning = now + WARN_PERIOD
+            self.get_logger().warning(
+                f'cannot keep up with real_time_factor {settings["real_time_factor"]:g}: '
+                f'achieved {achieved:.3g}, lag {lag:.3g} s, {dropped_s:.6g} s of simulation '
+                'time dropped so far; lower real_time_factor or publish_rate_hz')
+        if now >= self._next_status:
+            self._next_status = now + STATUS_PERIOD
+            self.get_logger().info(
+                f't = {stamp * 1e-9:.3f} s, stroke {values["stroke_count"]}, '
+                f"U' = {mean_speed:.6g}, St = {strouhal:.6g}, x = {sample.position_m[0]:.4g} m"
+                + ('' if keeping_up else ', NOT keeping up'))
+
+
+class _Window:
+    """Pace bookkeeping between two diagnostics: the largest lag and any dropped steps."""
+
+    __slots__ = ('wall', 'steps', 'max_lag', 'dropped')
+
+    def __init__(self, wall, steps):
+        self.wall, self.steps, self.max_lag, self.dropped = wall, steps, 0.0, 0
+
+    def note(self, lag, dropped):
+        self.max_lag = max(self.max_lag, lag)
+        self.dropped += dropped
+
+    def real_time_factor(self, wall, steps, steps_per_sim_second):
+        elapsed = wall - self.wall
+        return (steps - self.steps) / steps_per_sim_second / elapsed if elapsed > 0 else math.nan
+
+    def keeping_up(self, period):
+        return self.dropped == 0 and self.max_lag <= max(3.0 * period, 0.02)
+
+
+# --- command line ---------------------------------------------------------------------------
+def _split_ros_args(argv):
+    """(own arguments, the ROS arguments' --params-file paths) as rcl would split them."""
+    own, files, in_ros, expect_file = [], [], False, False
+    for arg in argv:
+        if expect_file:
+            files.append(arg)
+            expect_file = False
+        elif arg == '--ros-args':
+            in_ros = True
+        elif in_ros and arg == '--':
+            in_ros = False
+        elif in_ros:
+            expect_file = arg == '--params-file'
+        else:
+            own.append(arg)
+    return own, files
+
+
+def check_params_file(path):
+    """Check a ROS parameter file before rcl reads it (one-line FlappingInputError)."""
+    data = load_yaml_mapping(path)
+    for node_name, entry in data.items():
+        if not (isinstance(entry, dict) and isinstance(entry.get('ros__parameters'), dict)):
+            raise FlappingInputError(
+                f'{path}: entry {node_name!r} must be a mapping with a "ros__parameters" '
+                f'mapping, e.g. "/**/{NODE_NAME}: {{ros__parameters: {{re_f: 1000.0}}}}"')
+        for name, value in entry['ros__parameters'].items():
+            if isinstance(value, dict):
+                raise FlappingInputError(
+                    f'{path}: parameter {name!r} of {node_name!r} is a mapping; '
+                    'nested parameters are not used by this node')
+
+
+def _parser(prog):
+    parser = OneLineArgumentParser(
+        prog=prog, description='Run the live simulated heaving-plate rig (ROS 2 node '
+        f'"{NODE_NAME}"). ROS arguments follow --ros-args, e.g. '
+        '--ros-args --params-file config/sim.yaml -p re_f:=100.0 -r __ns:=/rig1')
+    parser.add_argument('--duration', type=float, default=0.0, metavar='SECONDS',
+                        help='stop after this many wall-clock seconds (default: run until '
+                        'SIGINT/SIGTERM)')
+    return parser
+
+
+def main(argv=None):
+    """Entry point of ``ros2 run flapping_ros sim`` and ``flapping-ros sim``; returns the exit code."""
+    stop = threading.Event()
+
+    def _on_signal(signum, frame):
+        stop.set()
+
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        previous = {sig: signal.signal(sig, _on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        return _main(argv, stop)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _main(argv, stop):
+    if argv is None:
+        prog, argv = os.path.basename(sys.argv[0]) or 'sim', sys.argv[1:]
+    else:
+        prog, argv = 'flapping-ros sim', list(argv)
+    own, params_files = _split_ros_args(argv)
+    args = _parser(prog).parse_args(own)
+    if not (math.isfinite(args.duration) and args.duration >= 0):
+        return _fail(prog, f'--duration must be a finite number >= 0, got {args.duration!r}')
+    try:
+        for path in params_files:
+            check_params_file(path)
+    except FlappingInputError as error:
+        return _fail(prog, error)
+    context = rclpy.Context()
+    try:
+        rclpy.init(args=[prog, *argv], context=context,
+                   signal_handler_options=SignalHandlerOptions.NO)
+    except Exception as error:  # rcl's argument parser: RCLError / UnknownROSArgsError
+        first = (str(error).splitlines() or [type(error).__name__])[0]
+        return _fail(prog, f'bad ROS arguments ({first}); see "{prog} --help"')
+    node = None
+    try:
+        try:
+            node = SimNode(stop, context)
+        except FlappingInputError as error:
+            return _fail(prog, error)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        node.start()
+        started = time.monotonic()
+        while not stop.is_set() and context.ok():
+            executor.spin_once(timeout_sec=0.05)
+            if args.duration and time.monotonic() - started >= args.duration:
+                break
+        stop.set()
+        node.join()
+        node.get_logger().info(node.summary())
+        return 1 if node.failed else 0
+    finally:
+        stop.set()
+        if node is not None:
+            node.join()
+            node.destroy_node()
+        context.try_shutdown()
+
+
+def _fail(prog, error):
+    report_error(prog, error)
+    return 2
+
+
+if __name__ == '__main__':
+    sys.exit(main())
