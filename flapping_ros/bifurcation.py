@@ -312,10 +312,10 @@ def bifurcation_diagram(mass, amplitude, c=PAPER, re_f_max=1.0e5, n_grid=97, met
         mean = mult = np.array([])
     re_f_star = float(floquet_critical_re_f(hsm.mass, a, c))
     criticality = 'none'
-    if math.isfinite(re_f_star) and re_f_star > 0 and speeds.size:
-        slowest = speeds[0] <= 2 * a * SPEED_SEARCH[0]
-        if slowest:
-            criticality = 'subcritical' if r[0] < re_f_star else 'supercritical'
+    # The branch leaving v = 0: look at it where R(v) - Re_f* is well resolved (v ~ 0.05 A).
+    near = np.nonzero((speeds >= 0.05 * a) & (speeds <= 0.2 * a))[0]
+    if math.isfinite(re_f_star) and re_f_star > 0 and near.size and speeds[0] < 0.01 * a:
+        criticality = 'subcritical' if r[near[0]] < re_f_star else 'supercritical'
     st_r = np.geomspace(*re_f_stationary, 400)
     if math.isfinite(re_f_star) and re_f_stationary[0] < re_f_star < re_f_stationary[1]:
         st_r = np.unique(np.append(st_r, re_f_star))

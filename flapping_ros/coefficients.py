@@ -45,13 +45,18 @@ class ScalarMath:
 
 
 def fold_attack_angle(alpha, xp=np):
-    """Fold an angle in [-pi, pi] [rad] onto (-pi/2, pi/2] (fore-aft symmetry, period pi).
+    """Fold any angle [rad] onto (-pi/2, pi/2] (fore-aft symmetry, period pi).
 
     Angles outside [-pi, pi] are first wrapped (numpy path only).
     """
     if xp is np:
         alpha = np.asarray(alpha, dtype=float)
         alpha = np.where(np.abs(alpha) > np.pi, np.mod(alpha + np.pi, 2 * np.pi) - np.pi, alpha)
+    return fold_half_turn(alpha)
+
+
+def fold_half_turn(alpha):
+    """Fold an angle in [-pi, pi] (e.g. from arctan2) onto (-pi/2, pi/2]; floats or arrays."""
     return alpha - math.pi * (alpha > HALF_PI) + math.pi * (alpha <= -HALF_PI)
 
 

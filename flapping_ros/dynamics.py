@@ -17,7 +17,7 @@ This module has the only copy of the equations; every tool calls it.
 import numpy as np
 
 from .coefficients import (HALF_PI, ScalarMath, _attached_lift, _blend_folded,
-                           _separated_lift, fold_attack_angle, stall_blend_slope_at_normal)
+                           _separated_lift, fold_half_turn, stall_blend_slope_at_normal)
 from .constants import PAPER
 
 TWO_PI = 2.0 * np.pi
@@ -35,7 +35,7 @@ def heave_velocity(t, amplitude, xp=np):
 
 def attack_angle(vx, vy, xp=np):
     """alpha = arctan(v_y / v_x) folded onto (-pi/2, pi/2] [rad]; pi/2 at v_x = 0, 0 at v = 0."""
-    return fold_attack_angle(xp.arctan2(vy, vx), xp)
+    return fold_half_turn(xp.arctan2(vy, vx))
 
 
 def instantaneous_reynolds(vx, vy, re_f, amplitude, xp=np):

@@ -48,14 +48,20 @@ def rate_bound(speed, mass, amplitude, re_f, c=PAPER):
     return np.max(np.stack(np.broadcast_arrays(*rates)), axis=0)
 
 
+def stretched_rate_bound(speed, mass, amplitude, re_f, c=PAPER):
+    """Rate bound times the largest time stretch 1 + w, over speeds up to ``speed``."""
+    return np.max(np.stack([rate_bound(v, mass, amplitude, re_f, c) * (1.0 + time_warp(v, amplitude))
+                            for v in (speed, 0.25 * speed, 0.0625 * speed)]), axis=0)
+
+
 def steps_needed(speed, mass, amplitude, re_f, c=PAPER, minimum=DEFAULT_STEPS):
     """Even number of RK4 steps per half stroke with (stretched) step x rate <= STEP_RATE_PRODUCT."""
-    bound = np.max(rate_bound(np.abs(speed), mass, amplitude, re_f, c))
+    bound = np.max(stretched_rate_bound(np.max(np.abs(speed)), mass, amplitude, re_f, c))
     return int(_steps_for_bound(bound, minimum))
 
 
 def _steps_for_bound(bound, minimum=DEFAULT_STEPS):
-    steps = np.maximum(minimum, np.ceil(0.5 * (1.0 + MAX_WARP) * bound / STEP_RATE_PRODUCT))
+    steps = np.maximum(minimum, np.ceil(0.5 * bound / STEP_RATE_PRODUCT))
     return (2 * np.ceil(steps / 2)).astype(int)
 
 
@@ -74,11 +80,13 @@ def time_warp(v0, amplitude):
     return MAX_WARP / (1.0 + (np.asarray(v0, dtype=float) / (2.0 * np.pi * amplitude)) ** 2)
 
 
-def half_stroke_map(v0, mass, amplitude, re_f, c=PAPER, n_steps=None):
+def half_stroke_map(v0, mass, amplitude, re_f, c=PAPER, n_steps=None, warp=None):
     """P(v0) = v_x'(1/2) from v_x'(0) = v0, and the mean speed 2 (x'(1/2) - x'(0)).
 
     All arguments broadcast (numpy arrays of any shape). Fixed-step RK4 with ``n_steps`` steps
-    (default: :func:`steps_needed` for the fastest plate in the batch).
+    (default: :func:`steps_needed` for the fastest plate in the batch) in the stretched time
+    of :func:`time_warp` (``warp`` overrides the stretch, e.g. to difference two nearby runs
+    on the same time grid).
     """
     v0, mass, amplitude, re_f = np.broadcast_arrays(
         np.asarray(v0, dtype=float), np.asarray(mass, dtype=float),
@@ -87,7 +95,7 @@ def half_stroke_map(v0, mass, amplitude, re_f, c=PAPER, n_steps=None):
         n_steps = steps_needed(v0, mass, amplitude, re_f, c)
     if n_steps % 2:
         raise ValueError(f'n_steps must be even (to land on the stroke reversal), got {n_steps}')
-    warp = time_warp(v0, amplitude)
+    warp = time_warp(v0, amplitude) if warp is None else np.broadcast_to(warp, v0.shape)
     omega = 4.0 * np.pi
 
     def jacobian(s):
@@ -116,44 +124,34 @@ class FlightBranch:
         return dataclasses.asdict(self)
 
 
-def _refine_roots(lo, hi, g_lo, mass, amplitude, re_f, c, n_steps, iterations=60, rtol=1e-11):
-    """Vectorised bisection/regula-falsi (Illinois) for P(v) - v = 0 inside [lo, hi]."""
-    lo, hi = lo.astype(float).copy(), hi.astype(float).copy()
-    g_lo = g_lo.astype(float).copy()
-    p_hi, _ = half_stroke_map(hi, mass, amplitude, re_f, c, n_steps)
-    g_hi = p_hi - hi
-    side = np.zeros(lo.shape, dtype=int)
+def _refine_roots(lo, hi, g_lo, g_hi, mass, amplitude, re_f, c, n_steps, iterations=30,
+                  rtol=1e-12):
+    """Solve P(v) = v inside brackets [lo, hi] (g = P - v of opposite signs at the ends).
+
+    Safeguarded Newton, vectorised over brackets: each iteration evaluates P at v and
+    v (1 + 1e-7) on the same time grid (so their difference is the derivative), keeps the
+    bracket, and bisects when a Newton step would leave it. Returns (v*, P'(v*), U'(v*)).
+    """
+    lo, hi, g_lo, g_hi = (np.array(x, dtype=float) for x in (lo, hi, g_lo, g_hi))
+    v = lo - g_lo * (hi - lo) / (g_hi - g_lo)  # regula falsi start
+    v = np.where((v > lo) & (v < hi), v, 0.5 * (lo + hi))
     for _ in range(iterations):
-        if np.all((hi - lo <= rtol * np.abs(hi)) | (np.minimum(np.abs(g_lo), np.abs(g_hi))
-                                                     <= 1e-3 * rtol * np.abs(hi))):
+        h = 1e-7 * v
+        p, mean = half_stroke_map(np.stack([v, v + h]), mass, amplitude, re_f, c, n_steps,
+                                  warp=time_warp(v, amplitude))
+        g = p[0] - v
+        slope = (p[1] - p[0]) / h
+        done = np.abs(g) <= rtol * v
+        if np.all(done):
             break
-        denom = g_hi - g_lo
-        mid = np.where(denom != 0.0, hi - g_hi * (hi - lo) / np.where(denom != 0, denom, 1.0),
-                       0.5 * (lo + hi))
-        bad = ~((mid > lo) & (mid < hi))
-        mid = np.where(bad, 0.5 * (lo + hi), mid)
-        p_mid, _ = half_stroke_map(mid, mass, amplitude, re_f, c, n_steps)
-        g_mid = p_mid - mid
-        same_as_lo = np.sign(g_mid) == np.sign(g_lo)
-        # Illinois: halve the retained end's value when the same end is kept twice.
-        g_hi = np.where(same_as_lo & (side == 1), 0.5 * g_hi, g_hi)
-        g_lo = np.where(~same_as_lo & (side == -1), 0.5 * g_lo, g_lo)
-        lo = np.where(same_as_lo, mid, lo)
-        g_lo = np.where(same_as_lo, g_mid, g_lo)
-        hi = np.where(same_as_lo, hi, mid)
-        g_hi = np.where(same_as_lo, g_hi, g_mid)
-        side = np.where(same_as_lo, 1, -1)
-    return np.where(np.abs(g_lo) < np.abs(g_hi), lo, hi)
-
-
-def _branch(v_star, mass, amplitude, re_f, c, n_steps):
-    h = 1e-5 * max(v_star, 1e-3)
-    p, mean = half_stroke_map(np.array([v_star - h, v_star, v_star + h]), mass, amplitude, re_f,
-                              c, n_steps)
-    multiplier = float((p[2] - p[0]) / (2 * h))
-    mean_speed = float(mean[1])
-    return FlightBranch(float(v_star), mean_speed, 2.0 * amplitude / mean_speed,
-                        re_f * mean_speed / amplitude, multiplier, multiplier < 1.0)
+        keep_lo = np.sign(g) == np.sign(g_lo)
+        lo, g_lo = np.where(keep_lo, v, lo), np.where(keep_lo, g, g_lo)
+        hi = np.where(keep_lo, hi, v)
+        with np.errstate(divide='ignore', invalid='ignore'):
+            newton = v - g / (slope - 1.0)
+        inside = np.isfinite(newton) & (newton > lo) & (newton < hi)
+        v = np.where(done, v, np.where(inside, newton, 0.5 * (lo + hi)))
+    return v, slope, mean[0]
 
 
 def flight_branches(mass, amplitude, re_f, c=PAPER, n_grid=48, n_steps=None,
@@ -183,9 +181,12 @@ def flight_branches(mass, amplitude, re_f, c=PAPER, n_grid=48, n_steps=None,
     if np.any(at_zero):
         lo = lo.copy()
         lo[at_zero] = hi[at_zero] * 1e-6
-    g_lo_p, _ = half_stroke_map(lo, mass, amplitude, re_f, c, n_steps)
-    roots = _refine_roots(lo, hi, g_lo_p - lo, mass, amplitude, re_f, c, n_steps)
-    return [_branch(v, mass, amplitude, re_f, c, n_steps) for v in roots]
+    p_lo, _ = half_stroke_map(lo, mass, amplitude, re_f, c, n_steps)
+    roots, slopes, means = _refine_roots(lo, hi, p_lo - lo, g[change + 1], mass, amplitude,
+                                         re_f, c, n_steps)
+    return [FlightBranch(float(v), float(u), 2.0 * amplitude / float(u),
+                         re_f * float(u) / amplitude, float(k), bool(k < 1.0))
+            for v, k, u in zip(roots, slopes, means)]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -273,7 +274,7 @@ def terminal_states_batch(mass, amplitude, re_f, c=PAPER, v0=PAPER_INITIAL_SPEED
     lam0 = np.exp(stationary_log_multiplier(m, a, r, c))
     strouhal, mean_speed, multiplier = (np.full(m.size, np.nan) for _ in range(3))
     if n_steps is None:
-        groups = _group_by_steps(_steps_for_bound(rate_bound(top, m, a, r, c)))
+        groups = _group_by_steps(_steps_for_bound(stretched_rate_bound(top, m, a, r, c)))
     else:
         groups = {int(n_steps): np.arange(m.size)}
     fraction = np.linspace(0.0, 1.0, n_grid)[None, :]
@@ -290,6 +291,7 @@ def terminal_states_batch(mass, amplitude, re_f, c=PAPER, v0=PAPER_INITIAL_SPEED
         lo = np.where(has_root, speeds[rows, j - 1], np.nan)
         hi = np.where(has_root, speeds[rows, j], np.nan)
         g_lo = np.where(has_root, g[rows, j - 1], np.nan)
+        g_hi = np.where(has_root, g[rows, j], np.nan)
         stationary = ~up & (lam0[idx] < 1.0)
         # Slowing down although v = 0 is unstable: a stable branch lies in (0, v0).
         tiny = ~up & ~stationary
@@ -297,18 +299,15 @@ def terminal_states_batch(mass, amplitude, re_f, c=PAPER, v0=PAPER_INITIAL_SPEED
             lo[tiny], hi[tiny] = 1e-6 * v0, v0
             p_tiny, _ = half_stroke_map(lo[tiny], mi[tiny, 0], ai[tiny, 0], ri[tiny, 0], c,
                                         steps_here)
-            g_lo[tiny] = p_tiny - lo[tiny]
+            g_lo[tiny], g_hi[tiny] = p_tiny - lo[tiny], g[tiny, 0]
         sel = np.nonzero(np.isfinite(lo))[0]
         if sel.size:
-            roots = _refine_roots(lo[sel], hi[sel], g_lo[sel], mi[sel, 0], ai[sel, 0],
-                                  ri[sel, 0], c, steps_here)
-            h = 1e-5 * np.maximum(roots, 1e-3)
-            probe = np.stack([roots - h, roots, roots + h], axis=1)
-            pp, mean = half_stroke_map(probe, mi[sel], ai[sel], ri[sel], c, steps_here)
+            _, slopes, means = _refine_roots(lo[sel], hi[sel], g_lo[sel], g_hi[sel], mi[sel, 0],
+                                             ai[sel, 0], ri[sel, 0], c, steps_here)
             target = idx[sel]
-            multiplier[target] = (pp[:, 2] - pp[:, 0]) / (2 * h)
-            mean_speed[target] = mean[:, 1]
-            strouhal[target] = 2.0 * a[target] / mean[:, 1]
+            multiplier[target] = slopes
+            mean_speed[target] = means
+            strouhal[target] = 2.0 * a[target] / means
         strouhal[idx[stationary]] = np.inf
         mean_speed[idx[stationary]] = 0.0
     re_u = r * mean_speed / a

@@ -45,8 +45,10 @@ LINEAR_FRACTION = 0.02
 MIN_FIT_POINTS = 4
 #: A flight state is settled when less than this relative change in U' is left.
 SETTLE_TOLERANCE = 1e-3
-#: Relative change per half stroke that counts as no change at all (interpolation, rounding).
-NOISE_FLOOR = 1e-6
+#: Relative change per half stroke below which a flight state counts as settled whatever the
+#: trend (sampling and interpolation noise is of this order; even a slow approach with
+#: multiplier 0.99 per half stroke would leave less than SETTLE_TOLERANCE to go).
+NOISE_FLOOR = 1e-5
 #: Half strokes compared to decide whether the state settled.
 SETTLE_WINDOW = 6
 #: Stationary: |U'| below this fraction of 4A and not growing.
@@ -366,7 +368,6 @@ def terminal_state_of(mean_speed, amplitude, re_f, strokes):
         ratio = abs(steps[-1] / steps[-2])
         remaining = abs(steps[-1]) * ratio / (1.0 - ratio)
     rate = 2.0 * abs(steps[-1]) / current
-    # Below NOISE_FLOOR per half stroke the changes are rounding, not an approach.
     if change < NOISE_FLOOR or (change < 10 * SETTLE_TOLERANCE
                                 and remaining / current < SETTLE_TOLERANCE):
         return Terminal('flight', True, current, 2.0 * amplitude / current,

@@ -50,6 +50,9 @@ from .sim_parameters import SIM_PARAMETERS, SimSettings
 NODE_NAME = 'flapping_sim'
 #: Share of each publish period the physics may use; the rest is for publishing and services.
 STEP_BUDGET_FRACTION = 0.7
+#: Ticks missed by up to this long [s] are still run, back to back (so a short stall of the
+#: machine costs no messages); after a longer stall the missed ticks are skipped.
+CATCH_UP_SECONDS = 0.05
 #: Seconds between status lines in the log, and between "cannot keep up" warnings.
 STATUS_PERIOD = 10.0
 WARN_PERIOD = 5.0
@@ -90,7 +93,7 @@ def _fmt(value):
     if isinstance(value, bool):
         return 'true' if value else 'false'
     if isinstance(value, float):
-        return f'{value:.9g}'
+        return repr(value)
     return str(value)
 
 
@@ -303,8 +306,9 @@ class SimNode(Node):
                     origin = self._schedule.anchor_point[0]
                 now = time.monotonic()
                 k = int((now - origin) / period) + 1
-                if last[0] == (origin, period):
-                    k = max(k, last[1] + 1)
+                if last[0] == (origin, period) and now - (origin + last[1] * period) < max(
+                        CATCH_UP_SECONDS, 2 * period):
+                    k = last[1] + 1   # slightly late: run the missed tick now, no gap
                 last = ((origin, period), k)
                 deadline = origin + k * period
                 if deadline > now and self._stop.wait(deadline - now):
@@ -318,6 +322,7 @@ class SimNode(Node):
     def _tick(self, deadline, period):
         with self._lock:
             now = time.monotonic()
+            self._window.late = max(self._window.late, now - deadline)
             sample, events = None, ()
             if not self._paused:
                 rig = self._rig
@@ -330,6 +335,7 @@ class SimNode(Node):
                         cost = (time.perf_counter() - started) / n
                         self._step_cost = 0.8 * self._step_cost + 0.2 * cost
                     sample = rig.sample()
+                    self._window.published += 1
                 after = time.monotonic()
                 dropped = self._schedule.settle(after, rig.steps)
                 self._window.note(self._schedule.lag(after, rig.steps), dropped)
@@ -339,6 +345,7 @@ class SimNode(Node):
             self._publish_parameters(effective, event.stamp_ns)
         if sample is not None:
             self._publish_sample(sample, effective['publish_clock'])
+            self._window.busy += time.monotonic() - now
         if now >= self._next_diagnostics:
             self._next_diagnostics = now + 1.0 / effective['diagnostics_rate_hz']
             self._publish_diagnostics(now)
@@ -366,6 +373,9 @@ class SimNode(Node):
             alpha, reynolds = rig.flow_state(sample)
             window = self._window
             achieved = window.real_time_factor(now, rig.steps, schedule.steps_per_sim_second)
+            publish_rate = window.publish_rate(now)
+            tick_late = window.late
+            tick_time = window.busy / window.published if window.published else math.nan
             keeping_up = paused or window.keeping_up(1.0 / settings['publish_rate_hz'])
             lag = schedule.lag(now, rig.steps) if not paused else 0.0
             dropped_s = schedule.dropped_steps / schedule.steps_per_sim_second
@@ -384,6 +394,8 @@ class SimNode(Node):
             'stroke_averaged_speed_m_s': mean_speed * settings.rig.speed_scale,
             'strouhal': strouhal, 'sim_time': stamp * 1e-9, 'steps': sample.steps,
             'real_time_factor': settings['real_time_factor'], 'achieved_real_time_factor': achieved,
+            'publish_rate_hz': settings['publish_rate_hz'], 'achieved_publish_rate_hz': publish_rate,
+            'max_tick_delay': tick_late, 'mean_tick_time': tick_time,
             'keeping_up': keeping_up, 'lag': lag, 'dropped_sim_time': dropped_s,
             'paused': paused, 'amplitude_pending': 'none' if pending is None else pending,
             'reset_pending': reset_pending, 'resets': rig.resets,
@@ -422,10 +434,15 @@ class SimNode(Node):
 class _Window:
     """Pace bookkeeping between two diagnostics: the largest lag and any dropped steps."""
 
-    __slots__ = ('wall', 'steps', 'max_lag', 'dropped')
+    __slots__ = ('wall', 'steps', 'max_lag', 'dropped', 'published', 'late', 'busy')
 
     def __init__(self, wall, steps):
         self.wall, self.steps, self.max_lag, self.dropped = wall, steps, 0.0, 0
+        self.published, self.late, self.busy = 0, 0.0, 0.0
+
+    def publish_rate(self, wall):
+        elapsed = wall - self.wall
+        return self.published / elapsed if elapsed > 0 else math.nan
 
     def note(self, lag, dropped):
         self.max_lag = max(self.max_lag, lag)

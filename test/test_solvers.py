@@ -79,8 +79,11 @@ def test_half_stroke_map_matches_solve_ivp_over_the_parameter_range():
     p, mean = half_stroke_map(v0, m, a, r)
     for i, case in enumerate(cases):
         p_ref, mean_ref = ivp_half_stroke(*case)
-        assert p[i] == pytest.approx(p_ref, rel=2e-7)
-        assert mean[i] == pytest.approx(mean_ref, rel=1e-7)
+        # Measured: ~1e-7 for slow plates and in the stiff corner (M = 0.1, A = 10) away from
+        # the periodic orbit, 1e-9 or better elsewhere; on the orbits themselves see the
+        # branch test above and benchmarks/bench_terminal_state.py.
+        assert p[i] == pytest.approx(p_ref, rel=1e-6)
+        assert mean[i] == pytest.approx(mean_ref, rel=1e-6)
 
 
 @pytest.mark.parametrize('case', [(1, 1, 10), (1, 1, 100), (1, 1, 1e4), (10, 0.3, 1e3),

@@ -1,0 +1,193 @@
+"""The paper's stepwise Re_f sweeps (Fig. 3d): brute-force integration, each step from the last.
+
+Up sweep: Re_f rises step by step from v_x'(0) = 0.01 (paper section 3); each step starts from
+the previous step's final speed and is held until the motion has equilibrated. A plate at rest
+is never exactly at rest: a step never starts below the perturbation floor (default 1e-6 A,
+far above the integrator's AbsTol 1e-9, so growth and decay there are resolved; without it the
+resting speed would decay step after step into the integration noise). Down sweep:
+from the top Re_f down. The two sweeps differ inside the hysteresis window; their edges
+bracket the fold of the flight branch (lower edge) and Re_f* (upper edge), which
+:mod:`flapping_ros.bifurcation` locates exactly.
+
+Integration is scipy's ``solve_ivp`` (LSODA, the paper's RelTol 1e-10 and AbsTol 1e-9) of the
+core's eq. 2.3 (:func:`flapping_ros.dynamics.horizontal_acceleration`, float path), one chunk of
+whole strokes at a time (every chunk starts at phase t' = 0). A step has equilibrated when
+
+* flight: the stroke averages U'_k converge geometrically (ratio r in (0, 1)) and the
+  remaining change r |dU'| / (1 - r) is below ``rel_tol`` U'_k (or dU' is at round-off); or
+* stationary: the speed at a stroke start is below ``floor`` (default 1e-6 A) and falling.
+
+``max_strokes`` caps each step (reported as not settled). The down sweep's first step is
+started from v_x'(0) = 0.01 as well; above Re_f* every start reaches the same flight state,
+so the two sweeps are independent and run on two cores.
+"""
+import dataclasses
+import math
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from .constants import PAPER
+from .dynamics import ScalarMath, horizontal_acceleration
+from .errors import FlappingInputError
+from .integrate import PAPER_INITIAL_SPEED, REFERENCE_ATOL, REFERENCE_RTOL
+from .progress import Progress, map_tasks_reporting
+from .rig import check_inputs
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepStep:
+    """One held value of Re_f in a sweep (dimensionless)."""
+
+    re_f: float
+    state: str              # 'flight', 'stationary' or 'unsettled'
+    mean_speed: float       # U' over the last stroke
+    strouhal: float         # 2A/U' (inf when stationary)
+    re_u: float             # Re_f U'/A (0 when stationary)
+    start_speed: float      # v_x'(0) of this step
+    final_speed: float      # v_x' at the last stroke start
+    strokes: int
+
+
+def hold(mass, amplitude, re_f, v0, c=PAPER, rel_tol=1e-6, floor=None, max_strokes=20000,
+         chunk=10, rtol=REFERENCE_RTOL, atol=None):
+    """Integrate at constant Re_f from v_x'(0) = v0 until equilibrated; returns a SweepStep.
+
+    ``atol`` defaults to min(1e-9, 1e-6 floor): the paper's AbsTol would be larger than the
+    resting speeds themselves and turn their growth or decay into integration noise.
+    """
+    mass, amplitude, re_f = check_inputs(mass, amplitude, re_f)
+    floor = 1e-6 * amplitude if floor is None else float(floor)
+    atol = min(REFERENCE_ATOL, 1e-6 * floor) if atol is None else float(atol)
+
+    def rhs(t, y):
+        return (y[1], horizontal_acceleration(t, y[1], mass, amplitude, re_f, c, ScalarMath))
+
+    state = [0.0, float(v0)]
+    averages = []
+    strokes, verdict = 0, 'unsettled'
+    while strokes < max_strokes:
+        n = min(chunk, max_strokes - strokes)
+        result = solve_ivp(rhs, (0.0, float(n)), state, method='LSODA', rtol=rtol, atol=atol,
+                           t_eval=np.arange(n + 1, dtype=float))
+        if not result.success:
+            raise RuntimeError(f'solve_ivp failed at Re_f = {re_f:g}: {result.message}')
+        averages.extend(np.diff(result.y[0]))
+        chunk_start = abs(state[1])
+        state = [0.0, float(result.y[1, -1])]
+        strokes += n
+        end = abs(state[1])
+        if end < 2.0 * floor and (end <= chunk_start or _growth_time(chunk_start, end, n)
+                                  > max_strokes):
+            verdict = 'stationary'  # decaying, or too slow to leave within the hold limit
+            break
+        if (len(averages) >= 3 and abs(averages[-1]) > 1e3 * floor
+                and _converged(averages[-3:], rel_tol)):
+            verdict = 'flight'
+            break
+    mean = float(averages[-1])
+    if verdict == 'stationary':
+        strouhal, re_u = math.inf, 0.0
+    else:
+        strouhal = 2.0 * amplitude / mean if mean > 0 else math.inf
+        re_u = re_f * mean / amplitude
+    return SweepStep(re_f, verdict, mean, strouhal, re_u, float(v0), state[1], strokes)
+
+
+def _growth_time(start, end, strokes):
+    """e-folding time [periods] of a speed growing from ``start`` to ``end`` in ``strokes``."""
+    if start <= 0.0 or end <= start:
+        return math.inf
+    return strokes / math.log(end / start)
+
+
+def _converged(last3, rel_tol):
+    u0, u1, u2 = last3
+    d1, d2 = u1 - u0, u2 - u1
+    scale = abs(u2)
+    if scale == 0.0:
+        return False
+    if abs(d2) <= 1e-11 * scale:
+        return True
+    if d1 == 0.0:
+        return False
+    ratio = d2 / d1
+    return 0.0 < ratio < 1.0 and abs(d2) * ratio / (1.0 - ratio) <= rel_tol * scale
+
+
+def _sweep(mass, amplitude, values, v0, c, options, report=None):
+    steps, speed = [], v0
+    floor = options['floor']
+    for re_f in values:
+        step = hold(mass, amplitude, float(re_f), speed, c, **options)
+        steps.append(step)
+        speed = max(step.final_speed, floor)
+        if report is not None:
+            report(1)
+    return steps
+
+
+@dataclasses.dataclass
+class StepwiseSweep:
+    """Both sweeps over the same Re_f values (up: ascending, down: descending)."""
+
+    mass: float
+    amplitude: float
+    up: list
+    down: list
+
+    @staticmethod
+    def _edge(steps, from_state, to_state):
+        for before, after in zip(steps[:-1], steps[1:]):
+            if before.state == from_state and after.state == to_state:
+                return (before.re_f, after.re_f)
+        return None
+
+    @property
+    def take_off(self):
+        """(last stationary Re_f, first flight Re_f) of the up sweep: brackets Re_f*."""
+        return self._edge(self.up, 'stationary', 'flight')
+
+    @property
+    def landing(self):
+        """(last flight Re_f, first stationary Re_f) of the down sweep: brackets the fold."""
+        return self._edge(self.down, 'flight', 'stationary')
+
+    def summary(self):
+        return {'mass': self.mass, 'amplitude': self.amplitude,
+                'take_off_bracket': self.take_off, 'landing_bracket': self.landing,
+                'unsettled_steps': sum(s.state == 'unsettled' for s in self.up + self.down)}
+
+    def write_csv(self, path):
+        with open(path, 'w', encoding='utf-8') as stream:
+            stream.write('direction,re_f,state,mean_speed,strouhal,re_u,start_speed,'
+                         'final_speed,strokes\n')
+            for direction, steps in (('up', self.up), ('down', self.down)):
+                for s in steps:
+                    stream.write(f'{direction},{s.re_f:.10g},{s.state},{s.mean_speed:.10g},'
+                                 f'{s.strouhal:.10g},{s.re_u:.10g},{s.start_speed:.6g},'
+                                 f'{s.final_speed:.10g},{s.strokes}\n')
+        return path
+
+
+def stepwise_sweep(mass, amplitude, re_f_values, c=PAPER, v0=PAPER_INITIAL_SPEED, workers=None,
+                   progress=True, **options):
+    """The paper's up and down sweeps over ``re_f_values`` (sorted here), on two cores.
+
+    ``options`` go to :func:`hold` (rel_tol, floor, max_strokes, rtol, atol).
+    """
+    mass, amplitude, _ = check_inputs(mass, amplitude, 1.0)
+    options = dict(options)
+    if options.get('floor') is None:
+        options['floor'] = 1e-6 * amplitude
+    values = np.unique(np.asarray(re_f_values, dtype=float))
+    if values.size < 2 or not np.all(np.isfinite(values) & (values > 0)):
+        raise FlappingInputError('a sweep needs at least two finite Re_f values > 0')
+    tasks = [(mass, amplitude, values, v0, c, options),
+             (mass, amplitude, values[::-1], v0, c, options)]
+    bar = Progress(2 * values.size, 'Re_f sweeps', enabled=progress)
+    try:
+        up, down = map_tasks_reporting(_sweep, tasks, workers=workers, progress=bar)
+    finally:
+        bar.close()
+    return StepwiseSweep(mass, amplitude, up, down)

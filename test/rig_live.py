@@ -1,0 +1,139 @@
+"""The live rig run shared by test_record_live and test_replay_live (run once per session).
+
+Real processes on a fresh ROS domain: recorder A (``record -o full``) and recorder K
+(``record -o killed``) start, then the rig, in real time until every process has discovered
+every other, then at 20 times real time. An rclpy node in the test process follows /clock and
+changes re_f 10 -> 1e4 -> 300 with parameter calls; K is killed with SIGKILL half way, A is
+stopped with SIGTERM at the end. All processes have exited when :func:`live_run` returns.
+"""
+import os
+import signal
+import time
+
+from conftest import ManagedProcess, next_domain_id, venv_bin
+
+RTF = 20.0
+SCHEDULE = [(10.0, 0.0), (1e4, 15.0), (300.0, 75.0)]    # (re_f, from t' = sim seconds)
+END = 105.0
+KILL_AT = 45.0
+FAST_TOPICS = ('/odom', '/wrench/lift', '/wrench/drag', '/wrench/aero', '/clock')
+
+
+class Driver:
+    """An rclpy node in this process: follows /clock, sets the rig's parameters."""
+
+    def __init__(self, domain):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rosgraph_msgs.msg import Clock
+
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain)
+        self.node = rclpy.create_node('test_driver', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.sim_time = -1.0
+        self.node.create_subscription(
+            Clock, '/clock', self._on_clock,
+            QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+
+    def _on_clock(self, message):
+        self.sim_time = message.clock.sec + message.clock.nanosec * 1e-9
+
+    def wait_sim_time(self, seconds, timeout=90.0):
+        deadline = time.monotonic() + timeout
+        while self.sim_time < seconds:
+            assert time.monotonic() < deadline, f'sim time stuck at {self.sim_time}'
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def connect(self, timeout=30.0):
+        """Find the rig's parameter service (discovery takes a while: do it before timing)."""
+        from rcl_interfaces.srv import SetParameters
+
+        self.client = self.node.create_client(SetParameters, '/flapping_sim/set_parameters')
+        deadline = time.monotonic() + timeout
+        while not self.client.service_is_ready():
+            assert time.monotonic() < deadline, 'no /flapping_sim/set_parameters service'
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def set_parameter(self, name, value, timeout=20.0):
+        """``ros2 param set /flapping_sim name value``, waiting for the answer."""
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+
+        future = self.client.call_async(SetParameters.Request(
+            parameters=[Parameter(name, value=value).to_parameter_msg()]))
+        self.executor.spin_until_future_complete(future, timeout_sec=timeout)
+        result = future.result()
+        assert result is not None and result.results[0].successful, result
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
+def child_env(domain):
+    env = dict(os.environ)
+    env.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               PYTHONUNBUFFERED='1', RCUTILS_LOGGING_BUFFERED_STREAM='0')
+    return env
+
+
+_RESULT = {}
+
+
+def live_run(tmp_path_factory):
+    """Run the rig and the recorders once; returns paths, the kill time and the outputs."""
+    if 'run' not in _RESULT:
+        _RESULT['run'] = _run(tmp_path_factory.mktemp('live'))
+    return _RESULT['run']
+
+
+def _run(root):
+    domain = next_domain_id()
+    env = child_env(domain)
+    started = []
+
+    def start(cmd):
+        process = ManagedProcess([str(c) for c in cmd], env, cwd=root)
+        started.append(process)
+        return process
+
+    driver = Driver(domain)
+    try:
+        recorder = start([venv_bin('record'), '-o', 'full'])
+        killed = start([venv_bin('record'), '-o', 'killed'])
+        for process in (recorder, killed):
+            process.wait_for('recording to')
+        # Real time until everyone has discovered everyone (that takes a second or two),
+        # then 20 times faster: a live change that does not start a new segment.
+        sim = start([venv_bin('sim'), '--ros-args', '-p', 'real_time_factor:=1.0',
+                     '-p', f're_f:={SCHEDULE[0][0]}', '-p', 'dt:=0.002'])
+        for process in (recorder, killed):
+            process.wait_for(r'subscribed to /odom')
+            process.wait_for(r'subscribed to /rig/parameters')
+        driver.connect()
+        driver.wait_sim_time(0.0)
+        driver.set_parameter('real_time_factor', RTF)
+        kill_ns = None
+        for re_f, at in SCHEDULE[1:]:
+            if kill_ns is None and at > KILL_AT:
+                driver.wait_sim_time(KILL_AT)
+                killed.signal(signal.SIGKILL)
+                kill_ns = time.time_ns()
+            driver.wait_sim_time(at)
+            driver.set_parameter('re_f', re_f)
+        driver.wait_sim_time(END)
+        recorder.signal(signal.SIGTERM)
+        assert recorder.wait(30) == 0, recorder.output
+        sim.signal(signal.SIGINT)
+        sim.wait(30)
+        killed.wait(10)
+        return {'root': root, 'full': root / 'full', 'killed': root / 'killed',
+                'kill_ns': kill_ns, 'recorder': recorder.output, 'sim': sim.output}
+    finally:
+        driver.close()
+        for process in started:
+            process.kill()
