@@ -11,8 +11,8 @@ import os
 
 import numpy as np
 
-#: Re_f values of the model curve in the St figure (terminal_state costs ~0.5 s each).
-CURVE_POINTS = 8
+#: Re_f values of the model curve in the St figure (one batched return-map solve).
+CURVE_POINTS = 24
 
 
 def _pyplot():
@@ -81,13 +81,14 @@ def early_growth_figure(analysis, path):
 
 def model_curve(mass, amplitude, constants, re_f_values):
     """The model's terminal St at each Re_f (from v_x'(0) = 0.01; inf where stationary)."""
-    from .return_map import terminal_state
-    return np.array([terminal_state(mass, amplitude, r, constants).strouhal
-                     for r in re_f_values])
+    from .return_map import terminal_states_batch
+    return np.asarray(terminal_states_batch(mass, amplitude, np.asarray(re_f_values, float),
+                                            constants).strouhal, dtype=float)
 
 
 def strouhal_figure(analysis, path, progress=None, curve_points=CURVE_POINTS):
     """St against Re_f: measured (settled segments), predicted, and the model curve."""
+    from .stability import critical_re_f
     plt = _pyplot()
     figure, axis = plt.subplots(figsize=(6.5, 4.5))
     flights = [d for d in analysis.segments if d.result.state == 'flight' and d.result.settled]
@@ -108,6 +109,12 @@ def strouhal_figure(analysis, path, progress=None, curve_points=CURVE_POINTS):
             fly = np.isfinite(st)
             axis.semilogx(grid[fly], st[fly], '-', lw=1, color=f'C{n}',
                           label=f'model, M={mass:g}, A={amplitude:g}')
+        critical = {critical_re_f(constants) for _, _, constants in groups}
+        for value in critical:
+            if low <= value <= high:
+                axis.axvline(value, color='0.5', ls=':', lw=1)
+                axis.annotate('Re$_f^*$', (value, 0.98), xycoords=('data', 'axes fraction'),
+                              fontsize=7, ha='left', va='top')
     for data in flights:
         r = data.result
         axis.semilogx([r.re_f], [r.strouhal], 'o', color='k', ms=6)

@@ -25,7 +25,7 @@ def add_arguments(parser):
                         help='directory for the figures (default: BAG_analysis next to the bag)')
     parser.add_argument('--no-figures', action='store_true', help='do not draw figures')
     parser.add_argument('--curve-points', type=int, default=None, metavar='N',
-                        help='Re_f values of the model St curve in strouhal.png (default 8; '
+                        help='Re_f values of the model St curve in strouhal.png (default 24; '
                         '0: no curve)')
     parser.add_argument('-q', '--quiet', action='store_true', help='no progress messages')
 

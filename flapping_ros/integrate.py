@@ -15,6 +15,7 @@ from scipy.integrate import solve_ivp
 
 from .constants import PAPER
 from .dynamics import ScalarMath, equations_of_motion, horizontal_acceleration
+from .errors import FlappingInputError
 from .rig import check_inputs
 
 #: The paper's initial speed v_x'(0) (section 3).
@@ -124,6 +125,23 @@ def run_until_settled(mass, amplitude, re_f, v0=PAPER_INITIAL_SPEED, c=PAPER, to
     return SettledRun(mean, strouhal, float(state[1]), strokes, quiet >= 2)
 
 
+def check_step(dt):
+    """Validate a fixed dimensionless step: 0 < dt <= 0.05 and a whole number of steps per
+    quarter stroke, so steps land on the stroke reversals (t' = 1/4 + k/2), where the drag has
+    a kink (the stall blend acts on |alpha|) and RK4 would otherwise lose its order."""
+    try:
+        dt = float(dt)
+    except (TypeError, ValueError):
+        raise FlappingInputError(f'dt must be a number, got {dt!r}') from None
+    if not (math.isfinite(dt) and 0.0 < dt <= 0.05):
+        raise FlappingInputError(f'dt must be in (0, 0.05] periods, got {dt!r}')
+    quarter = 0.25 / dt
+    if abs(quarter - round(quarter)) > 1e-9 * quarter:
+        raise FlappingInputError(
+            f'dt = {dt!r} does not divide a quarter stroke; use 1/(4k), e.g. 0.001 or 0.0025')
+    return dt
+
+
 class FixedStepStepper:
     """Advances one plate through eq. 2.3 by fixed dimensionless steps (RK4).
 
@@ -136,9 +154,7 @@ class FixedStepStepper:
                  x0=0.0, t0=0.0):
         self.mass, self.amplitude, self.re_f = check_inputs(mass, amplitude, re_f)
         self.constants = c
-        if not (math.isfinite(dt) and 0.0 < dt <= 0.05):
-            raise ValueError(f'dt must be in (0, 0.05] periods, got {dt!r}')
-        self.dt = float(dt)
+        self.dt = check_step(dt)
         self.reset(v0=v0, x0=x0, t0=t0)
 
     def reset(self, v0=PAPER_INITIAL_SPEED, x0=0.0, t0=0.0):

@@ -48,7 +48,7 @@ def transects(c=PAPER, re=TRANSECT_RE, n_alpha=361):
     """Fig. 2(d, e): C_L, C_D at one Re with the attached and separated forms of eq. 2.4."""
     alpha = np.linspace(0.0, 0.5 * math.pi, n_alpha)
     return {
-        'alpha': alpha,
+        're': float(re), 'alpha': alpha,
         'lift': lift_coefficient(alpha, re, c), 'drag': drag_coefficient(alpha, re, c),
         'lift_attached': attached_lift(alpha, c), 'lift_separated': separated_lift(alpha, c),
         'drag_attached': attached_drag(alpha, re, c),

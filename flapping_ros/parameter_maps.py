@@ -19,6 +19,7 @@ import time
 import numpy as np
 
 from .bracketing import solve_bracketed
+from .cli_options import json_ready
 from .constants import PAPER
 from .errors import FlappingInputError
 from .integrate import PAPER_INITIAL_SPEED
@@ -117,7 +118,7 @@ class ParameterMaps:
                    delimiter=',', header='mass,amplitude,re_f_star,a_tau_star_over_m',
                    comments='', fmt='%.12g')
         with open(paths[2], 'w', encoding='utf-8') as stream:
-            json.dump(self.summary(), stream, indent=2)
+            json.dump(json_ready(self.summary()), stream, indent=2, allow_nan=False)
         return paths
 
 

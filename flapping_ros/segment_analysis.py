@@ -51,8 +51,9 @@ SETTLE_TOLERANCE = 1e-3
 NOISE_FLOOR = 1e-5
 #: Half strokes compared to decide whether the state settled.
 SETTLE_WINDOW = 6
-#: Stationary: |U'| below this fraction of 4A and not growing.
-STATIONARY_FRACTION = 1e-6
+#: Stationary: |U'| below this fraction of the mean heave speed 4A and not growing (the plate
+#: flaps in place; a decaying speed this small only keeps decaying, exponentially).
+STATIONARY_FRACTION = 1e-4
 #: Largest gap between samples [periods] across which x' is interpolated.
 MAX_GAP = 0.1
 

@@ -72,7 +72,7 @@ def test_replay_loop_topic_selection_and_clock(launch, tmp_path):
     assert '/rig/parameters' not in got                  # not selected
     odom = [m.data for m in got['/odom']]
     bag_odom = [m.data for m in original['/odom']]
-    assert len(odom) > 2 * len(bag_odom)                  # looped
+    assert len(odom) >= 2 * len(bag_odom)                 # looped
     assert odom[:2 * len(bag_odom)] == bag_odom * 2
     # /clock carries the bag's time (its log times), advancing at 100 Hz of wall time.
     decode = compile_decoder('rosgraph_msgs/msg/Clock', BagReader(

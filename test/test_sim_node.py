@@ -162,3 +162,380 @@ def start_rig(launch, *params, args=(), config=True, namespace=None):
     if namespace:
         cmd += ['-r', f'__ns:={namespace}']
     return launch(cmd)
+
+
+# --- independent references -------------------------------------------------------------------
+CHORD, FREQ, SPAN, RHO = 0.05, 1.0, 0.25, 1000.0     # config/sim.yaml's rig
+
+
+def dimensionless(odom):
+    """t', x', y', v_x', v_y' from an odom array (see RigProbe.odom_array)."""
+    return (odom[1] * 1e-9 * FREQ, odom[2] / CHORD, odom[3] / CHORD, odom[4] / (CHORD * FREQ),
+            odom[5] / (CHORD * FREQ))
+
+
+def reference_states(pieces, v0, times, x0=0.0):
+    """scipy solve_ivp (rtol 1e-10) through [(t_start, t_end, M, A, Re_f)]: (x', v_x') at times."""
+    times = np.asarray(times, dtype=float)
+    x, v = x0, v0
+    out = np.full((2, times.size), np.nan)
+    for t_start, t_end, mass, amplitude, re_f in pieces:
+        mask = (times > t_start) & (times <= t_end)
+        t_eval = np.append(times[mask], t_end)
+        result = reference_run(mass, amplitude, re_f, t_end, v0=v, x0=x, t0=t_start,
+                               t_eval=np.unique(t_eval))
+        out[:, mask] = np.array([np.interp(times[mask], result.t, row) for row in result.y])
+        x, v = result.y[0, -1], result.y[1, -1]
+    return out
+
+
+def settle_events(probe, count, timeout=10.0):
+    probe.wait_until(lambda: len(probe.parameters) >= count, timeout,
+                     f'{count} rig/parameters events')
+    return probe.parameters[count - 1]
+
+
+# --- tests ----------------------------------------------------------------------------------
+def test_every_topic_at_the_configured_rate_with_sim_time_stamps(launch, probe):
+    p = probe()
+    rig = start_rig(launch, 'publish_rate_hz:=500.0', 'real_time_factor:=2.0',
+                    'diagnostics_rate_hz:=4.0')
+    p.wait_ready()
+    p.wait_sim_time(p.odom[-1][1] * 1e-9 + 5.0)    # 2.5 s of wall time
+    t_end = time.monotonic()
+    t_start = t_end - 2.0
+    # Every stream at 500 Hz (+-5 %), evenly stamped 4 physics steps = 4 ms apart.
+    streams = {'odom': p.odom, 'clock': p.clock, **p.wrench}
+    stamp_sets = {}
+    for name, rows in streams.items():
+        rows = [r for r in list(rows) if t_start <= r[0] <= t_end]
+        assert len(rows) / 2.0 == pytest.approx(500.0, rel=0.05), name
+        stamps = np.array([r[1] for r in rows])
+        assert np.all(np.diff(stamps) > 0), name
+        assert np.median(np.diff(stamps)) == 4_000_000, name
+        stamp_sets[name] = set(stamps.tolist())
+    common = set.intersection(*stamp_sets.values())
+    assert len(common) > 0.95 * len(stamp_sets['odom'])
+    odom = [r for r in p.odom]
+    assert {(r[6], r[7]) for r in odom} == {('odom', 'plate')}
+    assert {r[2] for rows in p.wrench.values() for r in rows} == {'plate'}
+    # Simulation time = wall time x 2 (fit over the window; residuals < 2 ticks).
+    o = p.odom_array()
+    window = (o[0] >= t_start) & (o[0] <= t_end)
+    slope, offset = np.polyfit(o[0][window], o[1][window] * 1e-9, 1)
+    assert slope == pytest.approx(2.0, rel=0.01)
+    # Heave is the paper's y' = A sin(2 pi t'), v_y' = 2 pi A cos(2 pi t'), in metres along z.
+    t, _, y, _, vy = dimensionless(o)
+    np.testing.assert_allclose(y, np.sin(2 * np.pi * t), atol=1e-12)
+    np.testing.assert_allclose(vy, 2 * np.pi * np.cos(2 * np.pi * t), atol=1e-11)
+    # The complete effective parameter set, latched, stamped at the start.
+    stamp, node, values = p.parameters[0]
+    assert (stamp, node) == (0, '/flapping_sim')
+    expected = {name: spec.default for name, spec in SIM_PARAMETERS.items()}
+    expected.update(publish_rate_hz=500.0, real_time_factor=2.0, diagnostics_rate_hz=4.0)
+    assert values == expected
+    # Diagnostics at about 4 Hz, with the dimensionless state of the message they are stamped at.
+    diagnostics = list(p.diagnostics)
+    assert len(diagnostics) >= 8
+    by_stamp = {r[1]: r for r in odom}
+    checked = 0
+    for stamp, level, message, kv in diagnostics[1:]:
+        assert level == b'\x00' and kv['keeping_up'] == 'true', message
+        assert float(kv['re_f']) == 1e4 and float(kv['amplitude']) == 1.0
+        assert float(kv['mass']) == 1.0
+        assert float(kv['sim_time']) == stamp * 1e-9
+        assert int(kv['stroke_count']) == stamp // 10**9
+        if stamp in by_stamp:
+            row = by_stamp[stamp]
+            vx, vy = row[4] / CHORD, row[5] / CHORD
+            assert float(kv['reynolds']) == pytest.approx(1e4 * math.hypot(vx, vy), rel=1e-9)
+            alpha = math.atan(vy / vx)
+            assert float(kv['attack_angle']) == pytest.approx(alpha, rel=1e-9)
+            checked += 1
+    assert checked >= 3
+    for key in ('stroke_averaged_speed', 'strouhal', 'lag', 'achieved_real_time_factor'):
+        assert key in diagnostics[-1][3]
+    assert rig.proc.poll() is None
+
+
+def test_flight_converges_to_the_strouhal_number_of_the_terminal_state(launch, probe):
+    from concurrent.futures import ThreadPoolExecutor
+    with ThreadPoolExecutor(1) as pool:
+        predicted = pool.submit(terminal_state, 1.0, 1.0, 1e4)
+        p = probe()
+        start_rig(launch, 'real_time_factor:=25.0', 'publish_rate_hz:=100.0')
+        p.wait_ready()
+        p.wait_sim_time(45.0, timeout=60)
+        st_model = predicted.result().strouhal
+    t, x, _, _, _ = dimensionless(p.odom_array())
+    # Stroke-averaged speed from the received positions at stroke starts t' = 35 ... 45.
+    x_at = np.interp([35.0, 40.0, 45.0], t, x)
+    assert set(np.round(t[np.isin(np.round(t, 9), [35.0, 40.0, 45.0])], 9)) == {35.0, 40.0, 45.0}
+    u1, u2 = (x_at[1] - x_at[0]) / 5.0, (x_at[2] - x_at[1]) / 5.0
+    assert u2 == pytest.approx(u1, rel=1e-3)             # settled
+    strouhal = 2.0 * 1.0 / u2                            # St = 2 A / U'
+    assert strouhal == pytest.approx(st_model, rel=0.01)
+    # The node's own running estimate agrees.
+    kv = p.diagnostics[-1][3]
+    assert float(kv['strouhal']) == pytest.approx(st_model, rel=0.01)
+
+
+def test_trajectory_does_not_depend_on_publish_rate(launch, probe):
+    from flapping_ros.live_rig import LiveRig
+    from flapping_ros.sim_parameters import SimSettings
+    fast, slow = probe('/fast'), probe('/slow')
+    common = ['real_time_factor:=4.0', 're_f:=300.0', 'initial_speed:=0.5']
+    start_rig(launch, 'publish_rate_hz:=400.0', *common, namespace='/fast')
+    start_rig(launch, 'publish_rate_hz:=37.0', 'publish_clock:=false', *common,
+              namespace='/slow')
+    fast.wait_ready()
+    slow.wait_ready()
+    slow.wait_sim_time(slow.odom[0][1] * 1e-9 + 8.0)
+    fast.wait_sim_time(slow.odom[-1][1] * 1e-9)
+    a, b = fast.odom_array(), slow.odom_array()
+    assert len(a[0]) > 5 * len(b[0]) > 5 * 30
+    # 10 steps per tick on /fast, 108.1 on /slow: the same states at the same stamps, bit for
+    # bit, as one offline run of the same fixed steps.
+    offline = LiveRig(SimSettings().replace(re_f=300.0, initial_speed=0.5))
+    for odom in (a, b):
+        expected = []
+        for stamp in odom[1]:
+            offline_steps = int(round(stamp * 1e-6))       # dt / f = 1 ms per step
+            if offline_steps < offline.steps:
+                offline = LiveRig(SimSettings().replace(re_f=300.0, initial_speed=0.5))
+            offline.advance(offline_steps - offline.steps)
+            s = offline.sample()
+            expected.append((*s.position_m, *s.velocity_m_s))
+        np.testing.assert_array_equal(odom[2:6], np.array(expected).T)
+    shared, ia, ib = np.intersect1d(a[1], b[1], return_indices=True)
+    assert shared.size >= 3
+    np.testing.assert_array_equal(a[2:, ia], b[2:, ib])
+    # ... and that is the solve_ivp trajectory.
+    t, x, _, vx, _ = dimensionless(b)
+    reference = reference_states([(0.0, t[-1], 1.0, 1.0, 300.0)], 0.5, t)
+    np.testing.assert_allclose(np.vstack([x, vx]), reference, rtol=1e-7, atol=1e-8)
+    # /slow does not publish /clock (publish_clock false): all clock stamps are /fast's.
+    assert {c[1] for c in fast.clock} <= set(a[1].astype(np.int64).tolist()) | {
+        c[1] for c in fast.clock if c[1] > a[1][-1] or c[1] < a[1][0]}
+    assert fast.parameters[0][1] == '/fast/flapping_sim'
+    assert slow.parameters[0][2]['publish_rate_hz'] == 37.0
+
+
+def test_forces_are_consistent_with_the_motion(launch, probe):
+    p = probe()
+    start_rig(launch, 'publish_rate_hz:=500.0', 'real_time_factor:=2.0', 'initial_speed:=5.0',
+              'mass:=2.0')
+    p.wait_ready()
+    p.wait_sim_time(p.odom[0][1] * 1e-9 + 3.0)
+    odom = {r[1]: r for r in list(p.odom)}
+    wrench = {part: {r[1]: r for r in list(rows)} for part, rows in p.wrench.items()}
+    stamps = sorted(set(odom) & set(wrench['lift']) & set(wrench['drag']) & set(wrench['aero']))
+    assert len(stamps) > 500
+    m_eff = 2.0 * RHO * CHORD ** 2 * SPAN               # (m + m11) span = M rho l^2 s [kg]
+    values = p.parameters[0][2]
+    assert (values['mass'], values['chord'], values['span'], values['density']) == (
+        2.0, CHORD, SPAN, RHO)
+    checked, worst, scale = 0, 0.0, 0.0
+    for prev, now, nxt in zip(stamps, stamps[1:], stamps[2:]):
+        lift, drag, aero = (wrench[k][now][3:5] for k in ('lift', 'drag', 'aero'))
+        v = np.array(odom[now][4:6])
+        speed = np.hypot(*v)
+        # Drag opposite to the velocity, lift perpendicular to it, aero their sum.
+        d, lf = np.array(drag), np.array(lift)
+        assert abs(d[0] * v[1] - d[1] * v[0]) <= 1e-9 * np.hypot(*d) * speed
+        assert d @ v < 0
+        assert abs(lf @ v) <= 1e-9 * np.hypot(*lf) * speed
+        np.testing.assert_allclose(aero, d + lf, rtol=1e-12, atol=1e-15)
+        # Newton: F_x = (m + m11) dv_x/dt, dv_x/dt by a 3-point difference on the stamps.
+        if nxt - prev > 10_000_000:
+            continue
+        h1, h2 = (now - prev) * 1e-9, (nxt - now) * 1e-9
+        v0, v1, v2 = odom[prev][4], odom[now][4], odom[nxt][4]
+        accel = (-h2 / (h1 * (h1 + h2)) * v0 + (h2 - h1) / (h1 * h2) * v1
+                 + h1 / (h2 * (h1 + h2)) * v2)
+        worst = max(worst, abs(aero[0] - m_eff * accel))
+        scale = max(scale, abs(aero[0]))
+        checked += 1
+    assert checked > 500 and scale > 1e-4
+    assert worst <= 2e-3 * scale
+
+
+def test_re_f_10_stays_stationary(launch, probe):
+    from flapping_ros.stability import stationary_multiplier
+    p = probe()
+    start_rig(launch, 're_f:=10.0', 'real_time_factor:=20.0', 'publish_rate_hz:=100.0')
+    p.wait_ready()
+    p.wait_sim_time(13.0)
+    t, x, y, vx, _ = dimensionless(p.odom_array())
+    assert np.max(np.abs(x)) < 0.05                           # chords: it never leaves
+    np.testing.assert_allclose(y, np.sin(2 * np.pi * t), atol=1e-12)   # while it flaps
+    # v_x' decays by the Floquet multiplier lambda_0^2 per stroke (stroke starts t' = k).
+    starts = np.isin(np.round(t, 9), np.arange(3.0, 13.0))
+    speeds = vx[starts]
+    assert speeds.size >= 8 and speeds[-1] < 1e-4 * 0.01
+    ratios = speeds[1:] / speeds[:-1]
+    np.testing.assert_allclose(ratios, stationary_multiplier(1.0, 1.0, 10.0) ** 2, rtol=1e-3)
+    assert p.diagnostics[-1][2] == 'stationary'
+
+
+def test_live_re_f_and_amplitude_changes_take_effect_as_specified(launch, probe):
+    p = probe()
+    start_rig(launch, 're_f:=10.0', 'real_time_factor:=10.0', 'publish_rate_hz:=200.0',
+              'initial_speed:=0.2')
+    p.wait_ready()
+    p.wait_sim_time(3.3)
+    before = p.odom[-1][1]
+    called = time.monotonic()
+    assert p.set(re_f=1e4)[0].successful
+    took = time.monotonic() - called
+    s1, _, values = settle_events(p, 2)
+    assert values['re_f'] == 1e4 and values['amplitude'] == 1.0
+    # At once: at the step of the last published state, within the call's round trip.
+    assert before <= s1 <= before + (took + 0.02) * 10.0 * 1e9
+    p.wait_sim_time(s1 * 1e-9 + 3.2)
+    before = p.odom[-1][1]
+    assert p.set(amplitude=0.5)[0].successful
+    assert p.get('amplitude') == [0.5]                 # the ROS parameter changes at once ...
+    s2, _, values = settle_events(p, 3)
+    assert values['amplitude'] == 0.5 and values['re_f'] == 1e4
+    assert s2 % 10**9 == 0 and before < s2 <= before + 10**9    # ... the rig at a stroke start
+    p.wait_sim_time(s2 * 1e-9 + 2.0)
+    t, x, y, vx, _ = dimensionless(p.odom_array())
+    t1, t2 = s1 * 1e-9, s2 * 1e-9
+    amplitude = np.where(t <= t2, 1.0, 0.5)
+    np.testing.assert_allclose(y, amplitude * np.sin(2 * np.pi * t), atol=1e-12)
+    reference = reference_states([(0.0, t1, 1.0, 1.0, 10.0), (t1, t2, 1.0, 1.0, 1e4),
+                                  (t2, t[-1], 1.0, 0.5, 1e4)], 0.2, t)
+    np.testing.assert_allclose(np.vstack([x, vx]), reference, rtol=1e-7, atol=1e-9)
+    assert vx[-1] > 10 * vx[t <= t1][-1]                       # it took off after the change
+
+
+def test_bad_values_are_refused_while_the_rig_runs_on(launch, probe):
+    p = probe()
+    start_rig(launch, 'real_time_factor:=5.0', 'publish_rate_hz:=200.0')
+    p.wait_ready()
+    count = len(p.odom)
+    bad = [('re_f', math.nan), ('re_f', math.inf), ('re_f', -1.0), ('re_f', 'fast'),
+           ('re_f', True), ('amplitude', 0.0), ('mass', 1e-3), ('alpha_s', 0.0),
+           ('dt', 0.002), ('chord', 0.1), ('publish_rate_hz', 0.5), ('publish_clock', 3)]
+    started = time.monotonic()
+    for name, value in bad:
+        result = p.set(**{name: value})[0]
+        assert not result.successful, (name, value)
+        assert result.reason and '\n' not in result.reason, result.reason
+        assert name in result.reason or 'type' in result.reason, result.reason
+    finished = time.monotonic()
+    assert p.get('re_f', 'amplitude', 'mass', 'alpha_s', 'dt', 'chord') == [
+        1e4, 1.0, 1.0, SIM_PARAMETERS['alpha_s'].default, 1e-3, 0.05]
+    assert len(p.parameters) == 1                               # nothing took effect
+    # It published all along: no gap in the stream while the values were refused.
+    recv = np.array([r[0] for r in p.odom[count:]])
+    during = recv[(recv >= started) & (recv <= finished)]
+    assert during.size > 0.5 * 200 * (finished - started)
+    assert np.max(np.diff(recv)) < 0.25
+    # An integer, as `ros2 param set /flapping_sim re_f 100` sends it, is a valid value.
+    from rcl_interfaces.msg import Parameter as ParameterMsg
+    from rclpy.parameter import get_parameter_value
+    as_cli = Parameter.from_parameter_msg(ParameterMsg(name='re_f',
+                                                       value=get_parameter_value('100')))
+    assert as_cli.type_ == Parameter.Type.INTEGER
+    assert p._call(p.params.set_parameters([as_cli])).results[0].successful
+    assert p.get('re_f') == [100.0]
+    assert settle_events(p, 2)[2]['re_f'] == 100.0
+
+
+def test_pause_and_reset(launch, probe):
+    p = probe()
+    start_rig(launch, 'real_time_factor:=10.0', 'publish_rate_hz:=200.0')
+    p.wait_ready()
+    p.wait_sim_time(21.3)
+    response = p.pause(True)
+    assert response.success and 'paused' in response.message
+    paused_at = time.monotonic()
+    time.sleep(0.1)                                    # messages already in flight
+    count, clocks, diagnostics = len(p.odom), len(p.clock), len(p.diagnostics)
+    last = p.odom[-1][1]
+    time.sleep(0.6)                                    # nothing may arrive while paused
+    assert (len(p.odom), len(p.clock)) == (count, clocks)
+    assert len(p.diagnostics) > diagnostics and p.diagnostics[-1][3]['paused'] == 'true'
+    assert p.pause(True).message == 'already paused'
+    assert p.pause(False).success
+    p.wait_until(lambda: len(p.odom) > count, 5, 'odom after resume')
+    # Simulation time resumes where it stopped (no jump for the paused wall time).
+    assert 0 < p.odom[count][1] - last <= 0.05e9 * 2 + 1
+    assert time.monotonic() - paused_at > 0.7
+    # Reset: the initial condition (x = 0, v_x' = 0.01) at the next stroke start.
+    x_before = p.odom[-1][2]
+    assert x_before > 1.0                              # it was flying (metres)
+    response = p.reset()
+    assert response.success and 'next stroke start' in response.message
+    s_reset, _, values = settle_events(p, 2)
+    assert s_reset % 10**9 == 0 and values == p.parameters[0][2]
+    p.wait_sim_time(s_reset * 1e-9 + 3.0)
+    t, x, _, vx, _ = dimensionless(p.odom_array())
+    after = t >= s_reset * 1e-9
+    shifted = t[after] - s_reset * 1e-9
+    assert shifted[0] == 0.0 and (x[after][0], vx[after][0]) == (0.0, 0.01)
+    reference = reference_states([(0.0, shifted[-1], 1.0, 1.0, 1e4)], 0.01, shifted)
+    np.testing.assert_allclose(np.vstack([x[after], vx[after]]), reference, rtol=1e-7,
+                               atol=1e-10)
+    assert np.all(x[~after][-20:] > 1.0 / CHORD)
+
+
+def test_sigterm_and_sigint_stop_the_node_cleanly(launch, probe):
+    probes = {sig: probe(f'/{sig.name.lower()}') for sig in (signal.SIGTERM, signal.SIGINT)}
+    rigs = {sig: start_rig(launch, 'publish_rate_hz:=200.0', namespace=f'/{sig.name.lower()}')
+            for sig in probes}
+    for sig, rig in rigs.items():
+        probes[sig].wait_ready()
+    for sig, rig in rigs.items():
+        rig.signal(sig)
+    for sig, rig in rigs.items():
+        assert rig.wait(10) == 0, rig.output
+        assert 'Traceback' not in rig.output and 'stopped at t =' in rig.output, rig.output
+
+
+@pytest.mark.parametrize('case', ['yaml', 'missing', 'structure', 'type', 'range', 'dt',
+                                  'ros_args', 'own_args'])
+def test_bad_command_line_input_is_one_line(case, launch, tmp_path):
+    files = {'yaml': 'flapping_sim:\n  ros__parameters:\n    re_f: [1, 2\n',
+             'structure': '- re_f\n- 100\n',
+             'type': '/**/flapping_sim:\n  ros__parameters:\n    re_f: fast\n'}
+    cmd = [SIM, 'sim']
+    if case in files:
+        path = tmp_path / 'p.yaml'
+        path.write_text(files[case])
+        cmd += ['--ros-args', '--params-file', path]
+    cmd += {'missing': ['--ros-args', '--params-file', tmp_path / 'none.yaml'],
+            'range': ['--ros-args', '-p', 'amplitude:=-1.0'],
+            'dt': ['--ros-args', '-p', 'dt:=0.003'],
+            'ros_args': ['--ros-args', '--no-such-flag'],
+            'own_args': ['--duration', 'soon']}.get(case, [])
+    expect = {'yaml': 'not valid YAML', 'missing': 'no such file', 'structure': 'mapping',
+              'type': 're_f must be a number', 'range': 'amplitude = -1 is out of range',
+              'dt': 'divide one flapping period', 'ros_args': 'bad ROS arguments',
+              'own_args': '--duration'}[case]
+    process = launch(cmd)
+    assert process.wait(30) == 2
+    lines = [line for line in process.output.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith('flapping-ros sim: error: '), lines
+    assert expect in lines[0]
+
+
+def test_installed_sim_executable_from_a_colcon_build(colcon_install, launch, ros_env, probe):
+    from conftest import installed_env
+    exe = colcon_install / 'lib' / 'flapping_ros' / 'sim'
+    config = colcon_install / 'share' / 'flapping_ros' / 'config' / 'sim.yaml'
+    assert exe.is_file() and config.is_file()
+    p = probe()
+    rig = launch([exe, '--ros-args', '--params-file', config, '-p', 'real_time_factor:=5.0',
+                  '-p', 'publish_rate_hz:=100.0'], env=installed_env(colcon_install, ros_env))
+    p.wait_ready()
+    p.wait_sim_time(2.0)
+    assert p.parameters[0][2]['re_f'] == 1e4
+    bad = launch([exe, '--ros-args', '-p', 're_f:=nan'],
+                 env=installed_env(colcon_install, ros_env))
+    assert bad.wait(30) == 2
+    assert bad.output.strip().startswith('sim: error: bad start-up parameter: re_f'), bad.output
+    rig.signal(signal.SIGTERM)
+    assert rig.wait(10) == 0 and 'Traceback' not in rig.output

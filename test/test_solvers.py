@@ -146,3 +146,11 @@ def test_stepper_times_do_not_drift_and_reset_restores():
     assert stepper.t == 100.0
     stepper.reset()
     assert (stepper.t, stepper.x, stepper.vx) == (0.0, 0.0, 0.01)
+
+
+@pytest.mark.parametrize('dt', [0.0, -1e-3, 0.1, math.nan, 0.004, 'x'])
+def test_stepper_refuses_steps_that_miss_the_stroke_reversal_or_are_out_of_range(dt):
+    from flapping_ros.errors import FlappingInputError
+
+    with pytest.raises(FlappingInputError, match='dt'):
+        FixedStepStepper(1, 1, 100, dt=dt)
