@@ -22,7 +22,7 @@ $(STAMP): requirements.txt requirements-dev.txt constraints.txt setup.py setup.c
 	touch $@
 
 demo: $(STAMP)
-	$(BIN)/flapping-ros solve --mass 1 --amplitude 1 --re-f 1e4
+	$(BIN)/python -m flapping_ros.demo --out out/demo
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q test

@@ -135,7 +135,9 @@ def main():
         count[topic] = count.get(topic, 0) + 1
     span = (reader.last_log_time - min(m.log_time for m in reader.messages(['/odom']))) / 1e9
     counts_line = [line for line in baseline_out.splitlines() if 'baseline counts' in line]
-    baseline_counts = ast.literal_eval(counts_line[0].split("counts", 1)[1].strip()) if counts_line else {}
+    baseline_counts = {}
+    if counts_line:
+        baseline_counts = ast.literal_eval(counts_line[0].split("counts", 1)[1].strip())
     print(f'\n{"topic":<14} {"published":>10} {"recorded":>10} {"lost":>6} {"rate [Hz]":>10} '
           f'{"baseline got":>13}')
     for topic in FAST:
@@ -145,7 +147,8 @@ def main():
     size = os.path.getsize(reader.mcap_path)
     print(f'\nbag: {reader.message_count} messages, {size / 1e6:.2f} MB for {span:.1f} s: '
           f'{size / 1e6 / span * 60:.2f} MB per minute (zstd chunks)')
-    print(f'CPU share over {wall:.1f} s (of one core): recorder {100 * cpu[recorder.pid] / wall:.1f} %, '
+    print(f'CPU share over {wall:.1f} s (of one core): recorder '
+          f'{100 * cpu[recorder.pid] / wall:.1f} %, '
           f'baseline subscriber {100 * cpu[baseline.pid] / wall:.1f} %, '
           f'rig {100 * cpu[sim.pid] / wall:.1f} %; recorder / baseline = '
           f'{cpu[recorder.pid] / max(cpu[baseline.pid], 1e-9):.2f}')
@@ -166,10 +169,15 @@ def main():
     started = time.perf_counter()
     decoded = sum(1 for m in reader.messages(['/odom']) if decode(m.data) is not None)
     baseline_decode = time.perf_counter() - started
-    print(f'\nanalysis of the bag (every segment, model predictions, no figures): {ours:.2f} s; '
-          f'decoding its {decoded} odom messages with mcap_ros2 alone: {baseline_decode:.2f} s; '
-          f'ratio {baseline_decode / ours:.2f}')
-    print(f'segments: {[(r.re_f, r.state, None if r.strouhal is None else round(r.strouhal, 4)) for r in analysis.results]}')
+    from flapping_ros.analysis_figures import write_figures
+    started = time.perf_counter()
+    write_figures(analysis, os.path.join(work, 'figures'))
+    figures = time.perf_counter() - started
+    print(f'\nanalysis of the bag (every segment, model predictions): {ours:.2f} s, figures '
+          f'{figures:.2f} s more; decoding its {decoded} odom messages with mcap_ros2 alone: '
+          f'{baseline_decode:.2f} s; ratio (mcap_ros2 decoding / our whole analysis) '
+          f'{baseline_decode / ours:.2f}')
+    print('segments:', [(r.re_f, r.state, r.strouhal) for r in analysis.results])
     if args.keep:
         shutil.copytree(bag, args.keep)
         print(f'bag kept in {args.keep}')

@@ -64,9 +64,10 @@ def table_lines(analysis):
     lines.append(header)
     lines.append('-' * len(header))
     notes = []
+    several = len({r.rig for r in analysis.results}) > 1
     for r in analysis.results:
+        where = f'rig {r.rig} segment {r.index}' if several else f'segment {r.index}'
         error = r.strouhal_error
-        state = r.state + ('' if r.settled else '')
         lines.append(
             f'{r.rig:<8} {r.index:>3} {r.t_start:>8.1f} {r.t_end:>8.1f} {r.re_f:>8.4g} '
             f'{r.amplitude:>6.3g} {r.mass:>6.3g} {_number(r.tau_fit):>8} '
@@ -74,11 +75,14 @@ def table_lines(analysis):
             f'{_st_cell(r.model_state, r.model_strouhal):>10} '
             f'{("-" if error is None else f"{100 * error:+.2f}%"):>7} '
             f'{_number(r.re_u if r.state != "stationary" else 0.0):>9} '
-            f'{_number(r.model_re_u):>10}  {state}')
+            f'{_number(r.model_re_u):>10}  {r.state}')
+        if r.cause == 'reset':
+            notes.append(f'  {where}: starts at a reset of the rig (x\' = 0, '
+                         f'v_x\' = {_number(r.initial_speed)})')
         if r.tau_fit is None:
-            notes.append(f'  segment {r.index}: {r.tau_note}')
+            notes.append(f'  {where}: {r.tau_note}')
         if not r.settled:
-            notes.append(f'  segment {r.index}: {r.settle_note}')
+            notes.append(f'  {where}: {r.settle_note}')
     if notes:
         lines.append('notes:')
         lines.extend(notes)

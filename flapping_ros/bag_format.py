@@ -43,7 +43,7 @@ INFINITE_DURATION = {'sec': 9223372036, 'nsec': 854775807}
 
 _MAGIC = b'\x89MCAP0\r\n'
 _OP_HEADER, _OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK = 1, 2, 3, 4, 5, 6
-_OP_METADATA, _OP_DATA_END = 0x0C, 0x0F
+_OP_STATISTICS, _OP_METADATA, _OP_DATA_END = 0x0B, 0x0C, 0x0F
 _PRIMITIVES = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16',
                'uint16', 'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring'}
 # Field types of a .msg ("foo_msgs/Bar" in "foo_msgs/Bar[] bar"), as rosbag2 matches them.
@@ -177,7 +177,9 @@ def qos_profiles_from_yaml(text):
         data = yaml.safe_load(text) if isinstance(text, str) else text
     except yaml.YAMLError:
         return []
-    return [dict(item) for item in data if isinstance(item, dict)] if isinstance(data, list) else []
+    if not isinstance(data, list):
+        return []
+    return [dict(item) for item in data if isinstance(item, dict)]
 
 
 # --- writing --------------------------------------------------------------------------------
@@ -566,16 +568,62 @@ class BagReader:
             elif not in_summary:
                 yield opcode, body, None
 
+    def _read_summary(self):
+        """Topics and counts from the summary section of a closed file; None if unusable."""
+        if self.size < 8 + 9 + 20 + 8:
+            return None
+        with open(self.mcap_path, 'rb') as stream:
+            if stream.read(8) != _MAGIC:
+                return None
+            head = stream.read(9)
+            opcode, length = struct.unpack('<BQ', head)
+            if opcode != _OP_HEADER or 17 + length > self.size:
+                return None
+            body = stream.read(length)
+            stream.seek(self.size - 8 - 29)
+            footer = stream.read(29 + 8)
+            if footer[-8:] != _MAGIC or footer[0] != _OP_FOOTER:
+                return None
+            (summary_start,) = struct.unpack_from('<Q', footer, 9)
+            if not 8 < summary_start < self.size - 37:
+                return None
+            stream.seek(summary_start)
+            summary = stream.read(self.size - 37 - summary_start)
+        self.profile, position = _read_string(body, 0)
+        self.library, _ = _read_string(body, position)
+        counts, last_log, position = None, 0, 0
+        while position + 9 <= len(summary):
+            opcode, length = struct.unpack_from('<BQ', summary, position)
+            record = memoryview(summary)[position + 9:position + 9 + length]
+            position += 9 + length
+            if opcode in (_OP_SCHEMA, _OP_CHANNEL):
+                self._handle_definition(opcode, record)
+            elif opcode == _OP_STATISTICS:
+                (last_log,) = struct.unpack_from('<Q', record, 34)
+                (size,) = struct.unpack_from('<I', record, 42)
+                counts = dict(struct.iter_unpack('<HQ', bytes(record[46:46 + size])))
+        if counts is None or position != len(summary):
+            self.profile = None
+            self._schemas.clear()
+            self._channels.clear()
+            self.topics.clear()
+            return None
+        self.complete = True
+        return counts, last_log
+
     def _scan_topics(self):
-        counts = {}
-        last_log = 0
-        for opcode, body, _ in self._all_records():
-            if opcode == _OP_MESSAGE:
-                (channel_id, _, log_time) = struct.unpack_from('<HIQ', body, 0)
-                counts[channel_id] = counts.get(channel_id, 0) + 1
-                last_log = max(last_log, log_time)
-            elif opcode in (_OP_SCHEMA, _OP_CHANNEL):
-                self._handle_definition(opcode, body)
+        summary = self._read_summary()
+        if summary is not None:
+            counts, last_log = summary
+        else:
+            counts, last_log = {}, 0
+            for opcode, body, _ in self._all_records():
+                if opcode == _OP_MESSAGE:
+                    (channel_id, _, log_time) = struct.unpack_from('<HIQ', body, 0)
+                    counts[channel_id] = counts.get(channel_id, 0) + 1
+                    last_log = max(last_log, log_time)
+                elif opcode in (_OP_SCHEMA, _OP_CHANNEL):
+                    self._handle_definition(opcode, body)
         for channel_id, info in self._channels.items():
             info.message_count = counts.get(channel_id, 0)
         if self.profile is None:

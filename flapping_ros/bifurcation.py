@@ -46,6 +46,8 @@ from .stability import stationary_log_multiplier
 RE_F_SEARCH = (1.0, 1.0e8)
 #: Speeds sampled, in units of A (St from 2/1e-3 down to 2/40 = 0.05).
 SPEED_SEARCH = (1.0e-3, 40.0)
+#: Speeds searched for folds, in units of A.
+FOLD_SEARCH = (1.0e-2, 20.0)
 #: Estimated seconds per RK4 evaluation and per point, and per LSODA half stroke (this machine).
 _RK4_STEP_COST = (2.5e-5, 1.2e-7)
 _LSODA_COST = 4.0e-3
@@ -173,13 +175,14 @@ class Fold:
         return dataclasses.asdict(self)
 
 
-def _refine_fold(hsm, v_lo, v_hi, r_lo, r_hi, xatol=1e-7):
-    """Minimise R(v) over [v_lo, v_hi] (Brent on log v)."""
+def _refine_fold(hsm, v_lo, v_hi, r_lo, r_hi, r_mid, xatol=1e-7):
+    """Minimise R(v) over [v_lo, v_hi] (Brent on log v); r_* are R at the ends and inside."""
     r_top = max(r_lo, r_hi)
+    r_bottom = max(r_mid - 2.0 * (r_top - r_mid), 0.5 * r_mid)
 
     def r_of(logv):
         v = math.exp(logv)
-        value = branch_re_f([v], hsm, guess=([0.5 * r_top], [1.0001 * r_top]))[0]
+        value = branch_re_f([v], hsm, guess=([r_bottom], [1.0001 * r_top]))[0]
         return value if math.isfinite(value) else 1e300
 
     result = minimize_scalar(r_of, bounds=(math.log(v_lo), math.log(v_hi)), method='bounded',
@@ -192,8 +195,8 @@ def _refine_fold(hsm, v_lo, v_hi, r_lo, r_hi, xatol=1e-7):
                 float(mult[0]))
 
 
-def find_folds(mass, amplitude, c=PAPER, n_grid=33, method='auto', hsm=None,
-               speed_search=SPEED_SEARCH):
+def find_folds(mass, amplitude, c=PAPER, n_grid=25, method='auto', hsm=None,
+               speed_search=FOLD_SEARCH):
     """Every fold of the flight branches (local minima of R(v)), lowest Re_f first.
 
     R(v) is sampled on ``n_grid`` log-spaced speeds in ``speed_search`` times A, each interior
@@ -204,7 +207,7 @@ def find_folds(mass, amplitude, c=PAPER, n_grid=33, method='auto', hsm=None,
     r = branch_re_f(speeds, hsm)
     folds = []
     for i in _local_minima(r):
-        folds.append(_refine_fold(hsm, speeds[i - 1], speeds[i + 1], r[i - 1], r[i + 1]))
+        folds.append(_refine_fold(hsm, speeds[i - 1], speeds[i + 1], r[i - 1], r[i + 1], r[i]))
     return sorted(folds, key=lambda f: f.re_f)
 
 
@@ -274,20 +277,26 @@ class BifurcationDiagram:
 
 
 def bifurcation_diagram(mass, amplitude, c=PAPER, re_f_max=1.0e5, n_grid=97, method='auto',
-                        max_dlog10=0.01, max_passes=14, re_f_stationary=(1.0, 1.0e5)):
+                        max_dlog10=0.01, max_dlog_speed=0.03, max_passes=14,
+                        re_f_stationary=(1.0, 1.0e5)):
     """The full diagram for one (M, A): both flight branches, folds, Re_f* and its type.
 
     R(v) is sampled on log-spaced speeds and refined (midpoints inserted) wherever consecutive
-    points differ by more than ``max_dlog10`` in log10 Re_f, up to ``re_f_max``.
+    points differ by more than ``max_dlog10`` in log10 Re_f or ``max_dlog_speed`` in ln v, up
+    to ``re_f_max``.
     """
     hsm = HalfStrokeMap(mass, amplitude, c, method)
     a = hsm.amplitude
     speeds = a * np.geomspace(*SPEED_SEARCH, n_grid)
     r = branch_re_f(speeds, hsm)
     for _ in range(max_passes):
-        lr = np.log10(r)
+        with np.errstate(invalid='ignore', divide='ignore'):
+            lr = np.log10(r)
+            steps = np.abs(np.diff(lr))
         both = np.isfinite(lr[:-1]) & np.isfinite(lr[1:])
-        coarse = both & (np.abs(np.diff(lr)) > max_dlog10) & (np.minimum(r[:-1], r[1:]) < re_f_max)
+        coarse = both & ((np.where(both, steps, 0.0) > max_dlog10)
+                         | (np.diff(np.log(speeds)) > max_dlog_speed)) & (
+            np.minimum(r[:-1], r[1:]) < re_f_max)
         edge = (np.isfinite(lr[:-1]) != np.isfinite(lr[1:])) & (
             np.where(np.isfinite(r[:-1]), r[:-1], r[1:]) < re_f_max)
         gaps = np.nonzero(coarse | edge)[0]
@@ -302,7 +311,8 @@ def bifurcation_diagram(mass, amplitude, c=PAPER, re_f_max=1.0e5, n_grid=97, met
         r = np.concatenate([r, r_new])
         order = np.argsort(speeds)
         speeds, r = speeds[order], r[order]
-    folds = tuple(sorted((_refine_fold(hsm, speeds[i - 1], speeds[i + 1], r[i - 1], r[i + 1])
+    folds = tuple(sorted((_refine_fold(hsm, speeds[i - 1], speeds[i + 1], r[i - 1], r[i + 1],
+                                       r[i])
                           for i in _local_minima(r)), key=lambda f: f.re_f))
     keep = np.isfinite(r) & (r <= re_f_max * 1.0001)
     speeds, r = speeds[keep], r[keep]

@@ -1,4 +1,4 @@
-"""Decode CDR-serialized ROS 2 messages from the ``ros2msg`` schema stored in a bag (no ROS import).
+"""Decode CDR messages with the ``ros2msg`` schema stored in a bag (no ROS import).
 
 The schema text is the one rosbag2 writes (the type's ``.msg`` followed by its dependencies,
 each after a line of 80 ``=`` and ``MSG: pkg/Type``). :func:`compile_decoder` turns it into a

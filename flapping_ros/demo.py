@@ -129,18 +129,20 @@ class _Operator:
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--out', default='demo_output', help='directory for the bag and figures')
+    parser.add_argument('--out', default=os.path.join('out', 'demo'),
+                        help='directory for the bag and figures (default out/demo)')
     args = parser.parse_args(argv)
-    domain = int(os.environ.get('ROS_DOMAIN_ID') or random.Random().randrange(101, 200))
+    # A domain of its own unless one is set: the demo's /odom must not mix with a robot's.
+    domain = int(os.environ.get('ROS_DOMAIN_ID') or random.Random().randrange(200, 230))
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                PYTHONUNBUFFERED='1', RCUTILS_LOGGING_BUFFERED_STREAM='0')
     os.environ.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     bindir = os.path.dirname(sys.executable)
     os.makedirs(args.out, exist_ok=True)
     bag = os.path.join(args.out, datetime.datetime.now().strftime('demo_%Y_%m_%d-%H_%M_%S'))
-    print(f'demo: ROS_DOMAIN_ID={domain}, DDS on localhost; the rig flaps at {FREQUENCY:g} Hz '
-          f'in real time for {END:g} s, re_f {" -> ".join(f"{r:g}" for r, _ in SCHEDULE)}',
-          flush=True)
+    print(f'demo: the rig flaps at {FREQUENCY:g} Hz in real time for {END:g} s, re_f '
+          f'{" -> ".join(f"{r:g}" for r, _ in SCHEDULE)}; watch it from another shell with '
+          f'ROS_DOMAIN_ID={domain} ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST', flush=True)
     children = []
     operator = None
     try:

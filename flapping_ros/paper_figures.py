@@ -31,6 +31,23 @@ def _label(ax, letter):
             fontweight='bold', va='bottom')
 
 
+def _log_edges(centres):
+    """Cell edges for pcolormesh on a log axis: geometric midpoints, ends extrapolated."""
+    centres = np.asarray(centres, dtype=float)
+    if centres.size == 1:
+        return centres[0] * np.array([0.8, 1.25])
+    logc = np.log(centres)
+    mid = 0.5 * (logc[1:] + logc[:-1])
+    return np.exp(np.concatenate([[2 * logc[0] - mid[0]], mid, [2 * logc[-1] - mid[-1]]]))
+
+
+def _power_of_ten(value):
+    exponent = math.log10(value)
+    if abs(exponent - round(exponent)) < 1e-9:
+        return f'10^{{{int(round(exponent))}}}'
+    return f'{value:g}'
+
+
 def _save(fig, path):
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
@@ -76,7 +93,7 @@ def plot_fig2(maps, transect, ratio_curves, c=PAPER, path='fig2_coefficients.png
     deg = np.degrees(maps.alpha)
     for ax, field, name, letter in ((axes[0, 1], maps.lift, r'$C_L(\alpha, Re)$', 'b'),
                                     (axes[0, 2], maps.drag, r'$C_D(\alpha, Re)$', 'c')):
-        mesh = ax.pcolormesh(deg, maps.re, field, shading='auto', cmap='viridis')
+        mesh = ax.pcolormesh(deg, maps.re, field, shading='nearest', cmap='viridis')
         ax.set_yscale('log')
         ax.set_xlabel(r'attack angle $\alpha$ [deg]')
         ax.set_ylabel(r'Reynolds number $Re$')
@@ -186,7 +203,7 @@ def plot_fig3(traj, curve, sweep, diagram, re_f_star, path='fig3_dynamics.png'):
     ax.set_xlabel(r"time $t'$")
     ax.set_ylabel(r"speed $v_x'$")
     _label(ax, 'b')
-    inset = ax.inset_axes([0.55, 0.12, 0.42, 0.42])
+    inset = ax.inset_axes([0.1, 0.5, 0.4, 0.42])
     for r, t, v, fit in zip(traj.re_f, traj.t, traj.v, traj.fits):
         early = t <= 4.0
         inset.plot(t[early], np.abs(v[early]) / abs(v[0]), color=_re_colour(r), lw=1.0)
@@ -244,7 +261,7 @@ def plot_fig3(traj, curve, sweep, diagram, re_f_star, path='fig3_dynamics.png'):
     ax.semilogx(curve.re_f[flying], curve.strouhal[flying], 'o-', color='m', ms=3, lw=1)
     if flying.any():
         ax.axhline(curve.strouhal[flying][-1], color='k', ls='--', lw=0.9,
-                   label=rf"$St^* = St(Re_f = {curve.re_f[-1]:.0e}) = "
+                   label=rf"$St^* = St(Re_f = {_power_of_ten(curve.re_f[-1])}) = "
                          rf"{curve.strouhal[flying][-1]:.3f}$")
     ax.axvline(re_f_star, color='0.4', ls=':', lw=1)
     ax.set_ylim(0, 1.0)
@@ -254,7 +271,11 @@ def plot_fig3(traj, curve, sweep, diagram, re_f_star, path='fig3_dynamics.png'):
     _label(ax, 'e')
     # (f) tau' against Re_f
     ax = axes[1, 2]
-    ax.plot(curve.re_f, curve.tau_prime, '-', color='m', lw=1.4, label="exact (Floquet)")
+    tau = np.array(curve.tau_prime, dtype=float)
+    jump = np.nonzero(np.sign(tau[:-1]) != np.sign(tau[1:]))[0]
+    re_plot = np.insert(curve.re_f, jump + 1, np.nan)
+    tau = np.insert(tau, jump + 1, np.nan)
+    ax.plot(re_plot, tau, '-', color='m', lw=1.4, label="exact (Floquet)")
     ax.plot(curve.fit_re_f, curve.fit_tau_prime, 'o', mfc='none', mec='k', ms=6,
             label="line fit to $\\ln v_x'$ of runs (paper's method)")
     ax.set_xscale('log')
@@ -291,8 +312,8 @@ def plot_fig4(maps, fold_map=None, path='fig4_parameter_maps.png'):
                 axes[i, j].axis('off')
     for j, m in enumerate(maps.masses):
         ax = axes[0, j]
-        mesh = ax.pcolormesh(maps.re_f, maps.amplitudes, st[j], norm=st_norm, cmap=st_cmap,
-                             shading='nearest')
+        mesh = ax.pcolormesh(_log_edges(maps.re_f), _log_edges(maps.amplitudes), st[j],
+                             norm=st_norm, cmap=st_cmap)
         ax.set_xscale('log')
         ax.set_yscale('log')
         ax.set_title(f'$M = {m:g}$')
@@ -301,8 +322,8 @@ def plot_fig4(maps, fold_map=None, path='fig4_parameter_maps.png'):
         if j == 0:
             _label(ax, 'a')
         ax = axes[1, j]
-        mesh2 = ax.pcolormesh(maps.re_f, maps.amplitudes, maps.tau_prime[j], norm=tau_norm,
-                              cmap='RdBu_r', shading='nearest')
+        mesh2 = ax.pcolormesh(_log_edges(maps.re_f), _log_edges(maps.amplitudes),
+                              maps.tau_prime[j], norm=tau_norm, cmap='RdBu_r')
         ax.set_xscale('log')
         ax.set_yscale('log')
         ax.set_title(f'$M = {m:g}$')
@@ -316,7 +337,7 @@ def plot_fig4(maps, fold_map=None, path='fig4_parameter_maps.png'):
     panels = [(maps.re_f_star, r"$Re_f^*$ (sign change of $\tau'$)", 'c', (20.0, 30.0),
                'viridis'),
               (maps.tau_star_scaled,
-               rf"$A\tau'^*/M$ at $Re_f = {maps.tau_star_re_f:.0e}$", 'd', (1.0, 3.0), 'viridis')]
+               rf"$A\tau'^*/M$ at $Re_f = {_power_of_ten(maps.tau_star_re_f)}$", 'd', (1.0, 3.0), 'viridis')]
     if fold_map is not None:
         panels.append((fold_map.re_f, r'fold $Re_f$ (lower hysteresis edge)', 'e',
                        (15.0, 25.0), 'viridis'))
@@ -324,15 +345,16 @@ def plot_fig4(maps, fold_map=None, path='fig4_parameter_maps.png'):
         ax = axes[2, j]
         ms, amps = ((maps.map_masses, maps.map_amplitudes) if letter != 'e'
                     else (fold_map.masses, fold_map.amplitudes))
-        mesh3 = ax.pcolormesh(ms, amps, np.asarray(field).T, vmin=limits[0], vmax=limits[1],
-                              cmap=cmap, shading='nearest')
+        mesh3 = ax.pcolormesh(_log_edges(ms), _log_edges(amps), np.asarray(field).T,
+                              vmin=limits[0], vmax=limits[1], cmap=cmap)
         ax.set_xscale('log')
         ax.set_yscale('log')
         ax.set_xlabel(r'mass $M$')
         ax.set_ylabel(r'amplitude $A$')
         finite = np.asarray(field)[np.isfinite(field)]
         if finite.size:
-            ax.set_title(f'{name}\nrange {finite.min():.6g} to {finite.max():.6g}', fontsize=9)
+            ax.set_title(f'{name}\nrange {finite.min():.10g} to {finite.max():.10g}',
+                         fontsize=9)
         fig.colorbar(mesh3, ax=ax, label=name)
         _label(ax, letter)
     for j in range(len(panels), cols):
@@ -360,9 +382,16 @@ def plot_fig5(result, path='fig5_sensitivity.png', floor=0.01, ceiling=1e3):
         ax.plot(pos[small], np.full(small.sum(), 1.4 * floor), '.', color=SENSITIVITY_COLOURS[q],
                 ms=9)
         for p_i in np.nonzero(~np.isfinite(scores) | (scores > ceiling))[0]:
-            ax.text(pos[p_i], ceiling * 1.15, r'$\infty$' if not np.isfinite(scores[p_i])
-                    else f'{scores[p_i]:.0e}', ha='center', fontsize=9,
+            ax.text(pos[p_i], ceiling * 1.12, r'$\infty$' if not np.isfinite(scores[p_i])
+                    else f'{scores[p_i]:.0e}', ha='center', fontsize=8,
                     color=SENSITIVITY_COLOURS[q])
+        sides = np.abs(np.array([result.one_sided(q, p) for p in PAPER_ORDER], dtype=float))
+        for col, marker in ((0, 'v'), (1, '^')):
+            values = sides[:, col]
+            keep = np.isfinite(values) & (values >= floor)
+            ax.plot(pos[keep], np.clip(values[keep], floor, ceiling), marker, color='k', ms=4,
+                    label=(f'one-sided {"-" if col == 0 else "+"}{100 * result.step:g}%'
+                           if k == 0 else None))
     ax.set_yscale('log')
     ax.set_ylim(floor, ceiling * 3)
     for level in (0.1, 1.0):
@@ -413,7 +442,11 @@ def plot_bifurcation(diagram, sweep=None, fold_map=None, path='bifurcation.png')
     ax.axvline(diagram.re_f_star, color='0.4', ls=':', lw=1)
     lo = diagram.fold.re_f if diagram.fold is not None else diagram.re_f_star
     hi = diagram.re_f_star if math.isfinite(diagram.re_f_star) else 2 * lo
-    ax.set_xlim(lo - 0.3 * (hi - lo) - 1, hi + 0.6 * (hi - lo) + 1)
+    left, right = lo - 0.3 * (hi - lo) - 1, hi + 0.6 * (hi - lo) + 1
+    if sweep is not None:
+        left = min(left, min(s.re_f for s in sweep.up) - 0.5)
+        right = max(right, max(s.re_f for s in sweep.up) + 0.5)
+    ax.set_xlim(left, right)
     sel = (diagram.re_f <= ax.get_xlim()[1])
     top = np.max(diagram.mean_speed[sel]) if sel.any() else 1.0
     ax.set_ylim(-0.05 * top, 1.15 * top)
@@ -436,8 +469,8 @@ def plot_bifurcation(diagram, sweep=None, fold_map=None, path='bifurcation.png')
     _label(ax, 'c')
     ax = axes[1, 1]
     if fold_map is not None:
-        mesh = ax.pcolormesh(fold_map.masses, fold_map.amplitudes, fold_map.re_f.T,
-                             cmap='viridis', shading='nearest')
+        mesh = ax.pcolormesh(_log_edges(fold_map.masses), _log_edges(fold_map.amplitudes),
+                             fold_map.re_f.T, cmap='viridis')
         ax.set_xscale('log')
         ax.set_yscale('log')
         ax.set_xlabel(r'mass $M$')
@@ -445,8 +478,8 @@ def plot_bifurcation(diagram, sweep=None, fold_map=None, path='bifurcation.png')
         fig.colorbar(mesh, ax=ax, label=r'fold $Re_f$ (lowest $Re_f$ with a flight state)')
         finite = fold_map.re_f[np.isfinite(fold_map.re_f)]
         if finite.size:
-            ax.set_title(f'fold Re_f from {finite.min():.4f} to {finite.max():.4f} '
-                         '(depends on A/M only)', fontsize=9)
+            ax.set_title(f'fold $Re_f$ from {finite.min():.4f} to {finite.max():.4f} '
+                         '(depends on $A/M$ only)', fontsize=9)
     else:
         ax.axis('off')
     _label(ax, 'd')

@@ -85,7 +85,7 @@ class Recorder:
                  duration=None):
         self.node = node
         self.writer = writer
-        self.requested = [node.resolve_topic_name(t) for t in topics]
+        self.requested = list(topics)   # fully qualified (node.resolve_topic_name)
         self.record_all = record_all
         self.flush_interval = flush_interval
         self.duration = duration
@@ -95,6 +95,7 @@ class Recorder:
         self.first_message = None
         self._wait_set = None
         self._wait_size = -1
+        self._definitions = {}
 
     # -- discovery --
     def discover(self):
@@ -121,7 +122,9 @@ class Recorder:
                 infos = [i for i in infos if i.topic_type == type_name]
             try:
                 msg_type = message_class(type_name)
-                encoding, definition = message_definition(type_name)
+                if type_name not in self._definitions:
+                    self._definitions[type_name] = message_definition(type_name)
+                encoding, definition = self._definitions[type_name]
             except FlappingInputError as error:
                 self.node.get_logger().error(f'not recording {name}: {error}')
                 self.skipped.add(name)
@@ -139,6 +142,7 @@ class Recorder:
             self.node.get_logger().info(
                 f'subscribed to {name} [{type_name}] ({qos.reliability.short_key}, '
                 f'{qos.durability.short_key}, {len(infos)} publisher(s))')
+            self.poll(0)  # keep the topics already recorded flowing while discovering
         return not self.record_all and all(n in self.topics or n in self.skipped
                                            for n in self.requested)
 
@@ -240,6 +244,27 @@ class Recorder:
 
 def main(argv=None):
     """Entry point of ``record`` / ``flapping-ros record`` (takes ``--ros-args``)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    state = {'stop': False, 'recorder': None}
+
+    def on_signal(signum, frame):
+        state['stop'] = True
+        if state['recorder'] is not None:
+            state['recorder'].stop_requested = True
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        return _main(argv, state)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _first_line(error):
+    return (str(error).strip().splitlines() or [type(error).__name__])[0]
+
+
+def _main(argv, state):
     import rclpy
     from rclpy.signals import SignalHandlerOptions
     from rclpy.utilities import remove_ros_args
@@ -248,49 +273,56 @@ def main(argv=None):
     from .bag_format import BagWriter, default_bag_name
     from .cli import report_error
 
-    argv = list(sys.argv[1:] if argv is None else argv)
     prog = 'record'
-    args = build_parser(prog).parse_args(remove_ros_args(['record'] + argv)[1:])
-    stop = {'requested': False, 'recorder': None}
-
-    def on_signal(signum, frame):
-        stop['requested'] = True
-        if stop['recorder'] is not None:
-            stop['recorder'].stop_requested = True
-
-    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        own = remove_ros_args(['record'] + argv)[1:]
+    except Exception as error:  # rcl's argument parser (RCLInvalidROSArgsError)
+        first = (str(error).strip().splitlines() or [type(error).__name__])[0].split(', at ')[0]
+        report_error(prog, f'bad ROS arguments ({first}); see "{prog} --help"')
+        return 2
+    args = build_parser(prog).parse_args(own)
     try:
         _check(args)
-        import mcap
-        library = (f'flapping_ros record {__version__} '
-                   f'(mcap-python {getattr(mcap, "__version__", "")})').replace(' )', ')')
-        writer = BagWriter(args.output or default_bag_name(), compression=args.compression,
-                           chunk_size=args.chunk_size, library=library)
     except FlappingInputError as error:
         report_error(prog, error)
         return 2
-    rclpy.init(args=['record'] + argv, signal_handler_options=SignalHandlerOptions.NO)
-    node = None
-    recorder = None
+    context = rclpy.Context()
     try:
-        node = rclpy.create_node('flapping_recorder', start_parameter_services=False)
-        recorder = Recorder(node, writer, args.topics or DEFAULT_TOPICS, args.all,
-                            args.flush_interval, args.duration)
-        stop['recorder'] = recorder
-        recorder.stop_requested = stop['requested']
+        rclpy.init(args=['record'] + argv, context=context,
+                   signal_handler_options=SignalHandlerOptions.NO)
+    except Exception as error:  # rcl's argument parser (RCLError, UnknownROSArgsError)
+        report_error(prog, f'bad ROS arguments ({_first_line(error)}); see "{prog} --help"')
+        return 2
+    node = writer = recorder = None
+    try:
+        node = rclpy.create_node('flapping_recorder', context=context,
+                                 start_parameter_services=False)
+        try:
+            topics = [node.resolve_topic_name(t) for t in (args.topics or DEFAULT_TOPICS)]
+        except Exception as error:  # rclpy's InvalidTopicNameException and kin
+            raise FlappingInputError(f'invalid topic name ({_first_line(error)})') from None
+        import mcap
+        library = f'flapping_ros record {__version__} (mcap-python {mcap.__version__})'
+        writer = BagWriter(args.output or default_bag_name(), compression=args.compression,
+                           chunk_size=args.chunk_size, library=library)
+        recorder = Recorder(node, writer, topics, args.all, args.flush_interval, args.duration)
+        state['recorder'] = recorder
+        recorder.stop_requested = state['stop']
         node.get_logger().info(
             f'recording to {writer.directory} '
             f'({"all topics" if args.all else ", ".join(recorder.requested)})')
         recorder.run()
+    except FlappingInputError as error:
+        report_error(prog, error)
+        return 2
     finally:
-        writer.close()
-        if recorder is not None:
-            print('\n'.join(recorder.report_lines()), flush=True)
+        if writer is not None:
+            writer.close()
+            if recorder is not None:
+                print('\n'.join(recorder.report_lines()), flush=True)
         if node is not None:
             node.destroy_node()
-        rclpy.try_shutdown()
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+        context.try_shutdown()
     return 0
 
 

@@ -1,4 +1,4 @@
-"""Republish a recorded bag with its original timing and QoS (``ros2 run flapping_ros replay BAG``).
+"""Republish a bag with its original timing and QoS (``ros2 run flapping_ros replay BAG``).
 
 Every selected topic gets a publisher with the QoS its recorded publishers offered, and each
 message is published, as the very bytes recorded, at its original reception time relative to
@@ -82,7 +82,7 @@ class Replayer:
             self.clock_publisher = node.create_publisher(
                 Clock, CLOCK_TOPIC, QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
 
-    def _sleep_until(self, wall):
+    def sleep_until(self, wall):
         while not self.stop_requested:
             remaining = wall - time.monotonic()
             if remaining <= 0:
@@ -117,12 +117,12 @@ class Replayer:
                 next_clock = start_wall
             due = start_wall + (message.log_time - first) / 1e9 / self.rate
             while clock_period is not None and next_clock <= due:
-                if not self._sleep_until(next_clock):
+                if not self.sleep_until(next_clock):
                     return False
                 bag_time = first + (next_clock - start_wall) * self.rate * 1e9
                 self._publish_clock(bag_time)
                 next_clock += clock_period
-            if not self._sleep_until(due):
+            if not self.sleep_until(due):
                 return False
             self.publishers[message.topic].publish(message.data)
             self.counts[message.topic] += 1
@@ -146,16 +146,7 @@ class Replayer:
 
 def main(argv=None):
     """Entry point of ``replay`` / ``flapping-ros replay`` (takes ``--ros-args``)."""
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
-    from rclpy.utilities import remove_ros_args
-
-    from .bag_format import BagReader
-    from .cli import report_error
-
     argv = list(sys.argv[1:] if argv is None else argv)
-    prog = 'replay'
-    args = build_parser(prog).parse_args(remove_ros_args(['replay'] + argv)[1:])
     state = {'replayer': None, 'stop': False}
 
     def on_signal(signum, frame):
@@ -165,6 +156,29 @@ def main(argv=None):
 
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
+        return _main(argv, state)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _main(argv, state):
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+    from rclpy.utilities import remove_ros_args
+
+    from .bag_format import BagReader
+    from .cli import report_error
+
+    prog = 'replay'
+    try:
+        own = remove_ros_args(['replay'] + argv)[1:]
+    except Exception as error:  # rcl's argument parser (RCLInvalidROSArgsError)
+        first = (str(error).strip().splitlines() or [type(error).__name__])[0].split(', at ')[0]
+        report_error(prog, f'bad ROS arguments ({first}); see "{prog} --help"')
+        return 2
+    args = build_parser(prog).parse_args(own)
+    try:
         bag = BagReader(args.bag)
         topics = _check(args, bag)
     except FlappingInputError as error:
@@ -172,15 +186,19 @@ def main(argv=None):
         return 2
     for warning in bag.warnings:
         print(f'{prog}: warning: {warning}', file=sys.stderr)
-    rclpy.init(args=['replay'] + argv, signal_handler_options=SignalHandlerOptions.NO)
+    context = rclpy.Context()
+    try:
+        rclpy.init(args=['replay'] + argv, context=context,
+                   signal_handler_options=SignalHandlerOptions.NO)
+    except Exception as error:  # rcl's argument parser (RCLError, UnknownROSArgsError)
+        first = (str(error).strip().splitlines() or [type(error).__name__])[0]
+        report_error(prog, f'bad ROS arguments ({first}); see "{prog} --help"')
+        return 2
     node = None
     try:
-        node = rclpy.create_node('flapping_replay', start_parameter_services=False)
-        try:
-            replayer = Replayer(node, bag, topics, args.rate, args.loop, args.clock)
-        except FlappingInputError as error:
-            report_error(prog, error)
-            return 2
+        node = rclpy.create_node('flapping_replay', context=context,
+                                 start_parameter_services=False)
+        replayer = Replayer(node, bag, topics, args.rate, args.loop, args.clock)
         state['replayer'] = replayer
         replayer.stop_requested = state['stop']
         count = sum(bag.topics[t].message_count for t in topics)
@@ -190,7 +208,7 @@ def main(argv=None):
         if args.wait_for_subscribers:
             replayer.wait_for_subscribers(args.wait_for_subscribers)
         if args.delay:
-            replayer._sleep_until(time.monotonic() + args.delay)
+            replayer.sleep_until(time.monotonic() + args.delay)
         started = time.monotonic()
         replayer.run()
         elapsed = time.monotonic() - started
@@ -199,12 +217,13 @@ def main(argv=None):
               + ('' if not replayer.stop_requested else ' (stopped)'), flush=True)
         for name, published in replayer.counts.items():
             print(f'  {name}: {published}', flush=True)
+    except FlappingInputError as error:
+        report_error(prog, error)
+        return 2
     finally:
         if node is not None:
             node.destroy_node()
-        rclpy.try_shutdown()
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+        context.try_shutdown()
     return 0
 
 

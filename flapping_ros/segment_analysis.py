@@ -50,12 +50,13 @@ SETTLE_TOLERANCE = 1e-3
 #: multiplier 0.99 per half stroke would leave less than SETTLE_TOLERANCE to go).
 NOISE_FLOOR = 1e-5
 #: Half strokes compared to decide whether the state settled.
-SETTLE_WINDOW = 6
+SETTLE_WINDOW = 8
 #: Stationary: |U'| below this fraction of the mean heave speed 4A and not growing (the plate
 #: flaps in place; a decaying speed this small only keeps decaying, exponentially).
 STATIONARY_FRACTION = 1e-4
-#: Largest gap between samples [periods] across which x' is interpolated.
-MAX_GAP = 0.1
+#: Largest gap between samples [periods] across which x' is interpolated (cubic Hermite in x'
+#: and v_x': the error of U' grows like gap^4, ~0.05 % at 0.2 periods in flight).
+MAX_GAP = 0.2
 
 
 # --- the recording ----------------------------------------------------------------------------
@@ -121,9 +122,12 @@ def _stamp(message, prefix):
 
 def find_rigs(bag):
     """Namespaces of the rigs in a bag: {namespace: (odom topic, parameters topic)}."""
-    odoms = {t.name[:-len(ODOM_SUFFIX)]: t.name for t in bag.topics.values()
+    def namespace(name, suffix):
+        return name[:-len(suffix)].rstrip('/') or '/'
+
+    odoms = {namespace(t.name, ODOM_SUFFIX): t.name for t in bag.topics.values()
              if t.type == ODOM_TYPE and t.name.endswith('/' + ODOM_SUFFIX)}
-    params = {t.name[:-len(PARAMETERS_SUFFIX)]: t.name for t in bag.topics.values()
+    params = {namespace(t.name, PARAMETERS_SUFFIX): t.name for t in bag.topics.values()
               if t.type == PARAMETERS_TYPE and t.name.endswith('/' + PARAMETERS_SUFFIX)}
     where = bag.mcap_path
     if not odoms:
@@ -205,23 +209,40 @@ class Segment:
     t_end: float          # [s]
     start: int
     stop: int
+    cause: str = 'start'  # what began it: 'start', 'parameters' (a change) or 'reset'
 
 
 def split_segments(trace):
-    """Segments of constant physical parameters (consecutive identical events merged)."""
+    """Segments of constant physical parameters.
+
+    A new segment begins where an event changes a physical parameter, or where an event
+    repeats the complete parameter set unchanged: the rig publishes its parameters only when
+    something takes effect, and with nothing changed that is a reset (~/reset: x' = 0,
+    v_x' = initial_speed at a stroke start). Events that change only pacing or output
+    (real_time_factor, rates, initial_speed before a reset) continue the segment.
+    """
     if not trace.parameters:
         raise FlappingInputError(
-            f'rig {trace.namespace or "/"}: no rig/parameters message was recorded, so M, A and '
+            f'rig {trace.namespace}: no rig/parameters message was recorded, so M, A and '
             'Re_f are unknown; start the recorder before (or with) the rig')
     for name in REQUIRED_PARAMETERS:
         if name not in trace.parameters[0].values:
             raise FlappingInputError(
-                f'rig {trace.namespace or "/"}: rig/parameters lacks {name!r}; the bag was not '
+                f'rig {trace.namespace}: rig/parameters lacks {name!r}; the bag was not '
                 'recorded from the flapping_ros rig')
-    changes = []
+    changes, causes = [], []
+    previous = None
     for event in trace.parameters:
-        if not changes or event.physics_key() != changes[-1].physics_key():
+        if previous is None:
             changes.append(event)
+            causes.append('start')
+        elif event.physics_key() != previous.physics_key():
+            changes.append(event)
+            causes.append('parameters')
+        elif event.values == previous.values and event.stamp > previous.stamp:
+            changes.append(event)
+            causes.append('reset')
+        previous = event
     segments = []
     end_time = trace.time[-1] if len(trace.time) else changes[-1].stamp
     for i, event in enumerate(changes):
@@ -229,7 +250,8 @@ def split_segments(trace):
         start = int(np.searchsorted(trace.time, event.stamp, side='left'))
         stop = int(np.searchsorted(trace.time, t_end, side='left')) if i + 1 < len(changes) \
             else len(trace.time)
-        segments.append(Segment(len(segments) + 1, event, event.stamp, t_end, start, stop))
+        segments.append(Segment(len(segments) + 1, event, event.stamp, t_end, start, stop,
+                                causes[i]))
     return segments
 
 
@@ -306,7 +328,7 @@ class GrowthFit:
     note: str = ''
 
 
-def fit_growth_time(midpoints, mean_speed, amplitude, floor=1e-9):
+def fit_growth_time(midpoints, mean_speed, amplitude, floor=1e-12):
     """The paper's tau' fit over the first run of half strokes in the linear regime."""
     limit = LINEAR_FRACTION * 4.0 * amplitude
     speed = np.abs(mean_speed)
@@ -347,12 +369,21 @@ class Terminal:
 
 
 def terminal_state_of(mean_speed, amplitude, re_f, strokes):
-    """Whether and where the segment settled, from its last half-stroke averages."""
-    speed = np.abs(mean_speed[np.isfinite(mean_speed)])
+    """Whether and where the segment settled, from its last half-stroke averages.
+
+    Flight is settled when the last SETTLE_WINDOW averages agree to NOISE_FLOOR; or, if they
+    still move in one direction, when a geometric extrapolation of their approach (ratio of
+    successive changes from a log-linear fit) leaves less than SETTLE_TOLERANCE to go; or, if
+    they scatter without a trend (sampling noise), when they agree to 2 SETTLE_TOLERANCE.
+    """
+    finite = np.isfinite(mean_speed)
+    speed = np.abs(mean_speed[finite])
     if len(speed) < SETTLE_WINDOW:
+        gaps = int((~finite).sum())
+        why = f' ({gaps} others span gaps > {MAX_GAP:g} periods in the samples)' if gaps else ''
         return Terminal('not settled', False, None, None, None,
-                        f'not settled: only {len(speed)} half strokes recorded '
-                        f'({SETTLE_WINDOW} needed to judge)')
+                        f'not settled: only {len(speed)} complete half strokes recorded{why}; '
+                        f'{SETTLE_WINDOW} needed to judge')
     last = speed[-SETTLE_WINDOW:]
     current = float(last[-2:].mean())
     if current < STATIONARY_FRACTION * 4.0 * amplitude:
@@ -363,29 +394,34 @@ def terminal_state_of(mean_speed, amplitude, re_f, strokes):
                         f"not settled: |U'| = {current:.2g}, still growing from rest "
                         '(taking off)')
     steps = np.diff(last)
-    change = float(np.max(np.abs(steps)) / current)
-    remaining = math.inf
-    if abs(steps[-2]) > 0 and abs(steps[-1] / steps[-2]) < 1.0:
-        ratio = abs(steps[-1] / steps[-2])
-        remaining = abs(steps[-1]) * ratio / (1.0 - ratio)
-    rate = 2.0 * abs(steps[-1]) / current
-    if change < NOISE_FLOOR or (change < 10 * SETTLE_TOLERANCE
-                                and remaining / current < SETTLE_TOLERANCE):
+    spread = float((last.max() - last.min()) / current)
+    monotone = bool(np.all(steps > 0) or np.all(steps < 0))
+    if spread < NOISE_FLOOR:
+        settled = True
+    elif monotone:
+        ratio = math.exp(np.polyfit(np.arange(len(steps)), np.log(np.abs(steps)), 1)[0])
+        remaining = abs(steps[-1]) * ratio / (1.0 - ratio) if ratio < 1.0 else math.inf
+        settled = spread < 10 * SETTLE_TOLERANCE and remaining / current < SETTLE_TOLERANCE
+    else:
+        settled = spread < 2 * SETTLE_TOLERANCE
+    if settled:
         return Terminal('flight', True, current, 2.0 * amplitude / current,
                         re_f * current / amplitude, 'settled')
+    rate = 2.0 * abs(float(np.mean(steps[-2:]))) / current
     return Terminal('not settled', False, current, 2.0 * amplitude / current,
                     re_f * current / amplitude,
                     f"not settled: U' still changing by {100 * rate:.2g}% per stroke at the "
                     f'end (after {strokes:.0f} strokes); St shown is the last value')
 
 
-# --- one segment, with the model's predictions ----------------------------------------------------
+# --- one segment, with the model's predictions -------------------------------------------------
 @dataclasses.dataclass
 class SegmentResult:
     """Everything the analysis says about one segment (dimensionless unless stated)."""
 
     rig: str
     index: int
+    cause: str                # 'start', 'parameters' (a change took effect) or 'reset'
     t_start: float            # t' at the start
     t_end: float
     time_start_s: float       # simulation time [s]
@@ -466,7 +502,8 @@ def analyze_segment(trace, segment, t_origin=0.0):
     vy = trace.vz[sl] / (chord * f)
     strokes = half_stroke_averages(t, x, vx, y, vy, t_from=segment.t_start * f)
     a, m, r = p.amplitude, p.mass, p.re_f
-    floor = 1e-9 * max(1.0, float(np.nanmax(np.abs(x), initial=1.0)))
+    # Below this U' is rounding of x' (whose magnitude sets the precision of differences).
+    floor = 1e-12 * max(1.0, float(np.nanmax(np.abs(x), initial=1.0)))
     fit = fit_growth_time(strokes.midpoints, strokes.mean_speed, a, floor)
     duration = (segment.t_end - segment.t_start) * f
     end = terminal_state_of(strokes.mean_speed, a, r, duration)
@@ -477,7 +514,7 @@ def analyze_segment(trace, segment, t_origin=0.0):
     tau_model, model = predict(p, start_speed)
     branch = model.branch
     result = SegmentResult(
-        rig=trace.namespace or '/', index=segment.index,
+        rig=trace.namespace, index=segment.index, cause=segment.cause,
         t_start=segment.t_start * f, t_end=segment.t_end * f,
         time_start_s=segment.t_start, time_end_s=segment.t_end,
         re_f=r, amplitude=a, mass=m, half_strokes=int(np.isfinite(strokes.mean_speed).sum()),
@@ -520,12 +557,12 @@ def analyze_bag(path, progress=None):
     for trace in traces:
         if len(trace.time) == 0:
             raise FlappingInputError(
-                f'{bag.mcap_path}: rig {trace.namespace or "/"} has no odom messages; '
+                f'{bag.mcap_path}: rig {trace.namespace} has no odom messages; '
                 'record while the rig runs')
         parts = split_segments(trace)
         for i, segment in enumerate(parts):
             if progress is not None:
-                progress(f'rig {trace.namespace or "/"}: segment {i + 1} of {len(parts)} '
+                progress(f'rig {trace.namespace}: segment {i + 1} of {len(parts)} '
                          f'(Re_f = {segment.parameters.re_f:g}): fit and model prediction')
             segments.append(analyze_segment(trace, segment))
     return Analysis(bag.summary(), list(bag.warnings), segments, traces)

@@ -49,7 +49,7 @@ from .sim_parameters import SIM_PARAMETERS, SimSettings
 
 NODE_NAME = 'flapping_sim'
 #: Share of each publish period the physics may use; the rest is for publishing and services.
-STEP_BUDGET_FRACTION = 0.7
+STEP_BUDGET_FRACTION = 0.85
 #: Ticks missed by up to this long [s] are still run, back to back (so a short stall of the
 #: machine costs no messages); after a longer stall the missed ticks are skipped.
 CATCH_UP_SECONDS = 0.05

@@ -133,6 +133,10 @@ def _run(root):
         killed.wait(10)
         return {'root': root, 'full': root / 'full', 'killed': root / 'killed',
                 'kill_ns': kill_ns, 'recorder': recorder.output, 'sim': sim.output}
+    except AssertionError as error:
+        tails = '\n'.join(f'--- {" ".join(p.cmd[:3])}:\n' + '\n'.join(p.lines[-15:])
+                          for p in started)
+        raise AssertionError(f'{error}\n{tails}') from None
     finally:
         driver.close()
         for process in started:

@@ -1,7 +1,8 @@
 """Helpers for the record / replay / analyze tests: synthetic rig bags and bag comparisons.
 
 A synthetic bag holds what the rig publishes (odom and rig/parameters, CDR-serialized by
-rclpy), with the motion integrated by scipy's solve_ivp at tight tolerance (integrate.reference_run),
+rclpy), with the motion integrated by scipy's solve_ivp at tight tolerance
+(integrate.reference_run),
 independently of the rig node and of the return map the analysis compares with.
 """
 import numpy as np
@@ -30,13 +31,16 @@ def rig_parameters(re_f, amplitude, mass, rig=RIG, constants=PAPER):
 
 
 def synthetic_motion(schedule, mass=1.0, amplitude=1.0, v0=0.01, dt=0.02):
-    """solve_ivp motion through ``schedule`` = [(re_f, t'_start, t'_end), ...] (contiguous).
+    """solve_ivp motion through ``schedule`` = [(re_f, t'_start, t'_end[, 'reset']), ...].
 
-    Returns t', x', v_x' sampled every ``dt`` periods (end points included).
+    Contiguous segments; one marked 'reset' restarts from x' = 0, v_x' = v0 as the rig's
+    ~/reset does. Returns t', x', v_x' sampled every ``dt`` periods (end points included).
     """
     ts, xs, vs = [], [], []
-    x0 = 0.0
-    for i, (re_f, start, end) in enumerate(schedule):
+    x0, initial = 0.0, v0
+    for i, (re_f, start, end, *reset) in enumerate(schedule):
+        if reset:
+            x0, v0 = 0.0, initial
         n = int(round((end - start) / dt))
         t_eval = np.append(start + dt * np.arange(n), end)
         run = reference_run(mass, amplitude, re_f, end, v0=v0, x0=x0, t0=start, t_eval=t_eval)
@@ -75,23 +79,27 @@ def _parameter_event(t_s, values):
 
 
 def write_synthetic_bag(path, schedule, mass=1.0, amplitude=1.0, namespace='', rig=RIG,
-                        dt=0.02, close=True):
+                        dt=0.02, close=True, keep=None):
     """A bag like the recorder writes of the rig run through ``schedule`` (see synthetic_motion).
 
+    ``keep(t') -> bool array`` selects the samples published (a rig that cannot keep up).
     Returns (BagWriter, t', x', v_x'); with close=False the writer is left open (no summary),
     as if the recorder had been killed after its last flush.
     """
     from rclpy.serialization import serialize_message
 
     t, x, v = synthetic_motion(schedule, mass, amplitude, dt=dt)
+    if keep is not None:
+        mask = keep(t)
+        t, x, v = t[mask], x[mask], v[mask]
     writer = BagWriter(path)
     odom_topic, params_topic = f'{namespace}/odom', f'{namespace}/rig/parameters'
     for name, type_name, qos in ((odom_topic, 'nav_msgs/msg/Odometry', RELIABLE),
                                  (params_topic, 'rcl_interfaces/msg/ParameterEvent', LATCHED)):
         encoding, text = message_definition(type_name)
         writer.add_topic(TopicInfo(name, type_name, [qos], '', encoding, text))
-    events = [(start / rig.frequency, rig_parameters(re_f, amplitude, mass, rig))
-              for re_f, start, _ in schedule]
+    events = [(entry[1] / rig.frequency, rig_parameters(entry[0], amplitude, mass, rig))
+              for entry in schedule]
     next_event = 0
     f, chord = rig.frequency, rig.chord
     z = heave_position(t, amplitude) * chord

@@ -7,6 +7,7 @@ Floquet exponent, computed independently of that data.
 import json
 import struct
 
+import numpy as np
 import pytest
 import rig_recording
 
@@ -47,6 +48,41 @@ def test_every_segment_and_its_st_and_tau(synthetic_bag):
     assert slower.settled
     assert slower.strouhal == pytest.approx(terminal_state(1.0, 1.0, 300.0).strouhal, rel=2e-3)
     assert abs(slower.strouhal_error) < 2e-3
+
+
+def test_reset_starts_a_new_segment(tmp_path):
+    # Same parameters republished at t' = 30 with the plate back at rest: the rig's ~/reset.
+    rig_recording.write_synthetic_bag(tmp_path / 'reset',
+                                      [(1e4, 0.0, 30.0), (1e4, 30.0, 44.0, 'reset')])
+    first, second = analyze_bag(tmp_path / 'reset').results
+    assert (first.cause, second.cause) == ('start', 'reset')
+    assert second.t_start == 30.0
+    assert second.initial_speed == pytest.approx(0.01, rel=1e-6)
+    assert second.tau_fit == pytest.approx(tau_prime(1.0, 1.0, 1e4), rel=0.01)
+
+
+def test_gaps_in_the_samples(tmp_path):
+    # A rig that cannot keep up publishes irregularly: gaps of up to 0.18 periods.
+    rng = np.random.default_rng(1)
+
+    def keep(t):
+        mask = np.ones(len(t), dtype=bool)
+        i = 0
+        while i < len(t):
+            if rng.random() < 0.3:
+                mask[i:i + rng.integers(1, 9)] = False
+            i += 9
+        mask[[0, -1]] = True
+        return mask
+
+    _, t, _, _ = rig_recording.write_synthetic_bag(tmp_path / 'gaps', [
+        (1e4, 0.0, 50.0), (300.0, 50.0, 80.0)], keep=keep)
+    assert np.diff(t).max() > 0.15
+    takeoff, slower = analyze_bag(tmp_path / 'gaps').results
+    assert takeoff.tau_fit == pytest.approx(tau_prime(1.0, 1.0, 1e4), rel=0.01)
+    assert takeoff.settled and slower.settled
+    assert takeoff.strouhal == pytest.approx(terminal_state(1.0, 1.0, 1e4).strouhal, rel=2e-3)
+    assert slower.strouhal == pytest.approx(terminal_state(1.0, 1.0, 300.0).strouhal, rel=2e-3)
 
 
 def test_unsettled_segment_is_said_plainly(tmp_path):

@@ -1,4 +1,4 @@
-"""The bag format on its own (no ROS graph): schemas, CDR decoding, rosbag2 layout, rosbags read-back.
+"""The bag format alone (no ROS graph): schemas, CDR decoding, rosbag2 layout, rosbags read-back.
 
 Independent references: the rosbags library (its own MCAP reader, .msg parser and built-in
 Jazzy type store), mcap_ros2's CDR decoder, the mcap library's seeking reader, and the .msg
@@ -63,7 +63,8 @@ def _random_messages(rng):
     from rosgraph_msgs.msg import Clock
 
     odom = Odometry()
-    odom.header.stamp.sec, odom.header.stamp.nanosec = rng.randrange(10 ** 6), rng.randrange(10 ** 9)
+    odom.header.stamp.sec = rng.randrange(10 ** 6)
+    odom.header.stamp.nanosec = rng.randrange(10 ** 9)
     odom.header.frame_id = 'odom' * rng.randrange(1, 4)
     odom.child_frame_id = 'plate' + 'x' * rng.randrange(4)
     odom.pose.pose.position.x, odom.pose.pose.position.z = rng.uniform(-9, 9), rng.uniform(-1, 1)

@@ -1,8 +1,8 @@
 """End to end in real processes: the rig, two recorders, a live change of re_f, analysis.
 
 One run of the rig (real time factor 20 once all are connected, dt 0.002, 1 kHz publishing):
-recorder A records it all and is stopped with SIGTERM; recorder K is killed with SIGKILL half way. Re_f goes
-10 -> 1e4 -> 300 by rclpy parameter calls from this test. Then:
+recorder A records it all and is stopped with SIGTERM; recorder K is killed with SIGKILL half
+way. Re_f goes 10 -> 1e4 -> 300 by rclpy parameter calls from this test (see rig_live). Then:
 * ``flapping-ros analyze`` finds the three segments; St (and tau') agree with ``flapping-ros
   solve`` (independent: the return map, not the recording) within 2 %;
 * rosbags (an independent reader) reads back and decodes every message, byte for byte;
@@ -155,11 +155,13 @@ def test_record_refuses_bad_options(tmp_path, capsys):
     for argv, words in ((['-o', str(tmp_path / 'exists')], 'already exists'),
                         (['-o', str(tmp_path / 'x'), '--flush-interval', '0'], 'flush-interval'),
                         (['-o', str(tmp_path / 'y'), '-a', '/odom'], '-a/--all'),
-                        (['--compression', 'gzip'], 'invalid choice')):
+                        (['--compression', 'gzip'], 'invalid choice'),
+                        (['-o', str(tmp_path / 'z'), '--ros-args', '-p'], 'bad ROS arguments'),
+                        (['-o', str(tmp_path / 'w'), 'no spaces allowed'], 'invalid topic')):
         assert _exit_code(record_node.main, argv) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and words in err[0], err
-    assert not (tmp_path / 'x').exists() and not (tmp_path / 'y').exists()
+    assert [p.name for p in tmp_path.iterdir()] == ['exists']     # nothing half-made
 
 
 if __name__ == '__main__':

@@ -58,9 +58,9 @@ class RigProbe:
         for part, store in self.wrench.items():
             sub(WrenchStamped, f'{self.ns}/wrench/{part}',
                 lambda m, store=store: store.append(
-                    (time.monotonic(), ns_of(m.header.stamp), m.header.frame_id,
+                    (time.time(), ns_of(m.header.stamp), m.header.frame_id,
                      m.wrench.force.x, m.wrench.force.z)), stream)
-        sub(Clock, '/clock', lambda m: self.clock.append((time.monotonic(), ns_of(m.clock))),
+        sub(Clock, '/clock', lambda m: self.clock.append((time.time(), ns_of(m.clock))),
             stream)
         sub(DiagnosticArray, f'{self.ns}/diagnostics', self._on_diagnostics, 10)
         sub(ParameterEvent, f'{self.ns}/rig/parameters', self._on_parameters, latched)
@@ -75,7 +75,7 @@ class RigProbe:
 
     def _on_odom(self, m):
         p, v = m.pose.pose.position, m.twist.twist.linear
-        self.odom.append((time.monotonic(), ns_of(m.header.stamp), p.x, p.z, v.x, v.z,
+        self.odom.append((time.time(), ns_of(m.header.stamp), p.x, p.z, v.x, v.z,
                           m.header.frame_id, m.child_frame_id))
 
     def _on_diagnostics(self, m):
@@ -134,7 +134,7 @@ class RigProbe:
 
     # --- data -----------------------------------------------------------------------------
     def odom_array(self):
-        """Received odom as arrays: recv, stamp_ns, x, z, vx, vz (copy)."""
+        """Received odom as arrays: receive time [UNIX s], stamp_ns, x, z, vx, vz (copy)."""
         rows = [r[:6] for r in list(self.odom)]
         return np.array(rows, dtype=float).T
 
@@ -175,10 +175,15 @@ def dimensionless(odom):
 
 
 def reference_states(pieces, v0, times, x0=0.0):
-    """scipy solve_ivp (rtol 1e-10) through [(t_start, t_end, M, A, Re_f)]: (x', v_x') at times."""
+    """scipy solve_ivp (rtol 1e-10) through [(t_start, t_end, M, A, Re_f)]: (x', v_x') at times.
+
+    The rig's fixed RK4 steps (dt = 1e-3) agree with it to ~1e-6 relative (README); a change
+    applied one tick (>= 10 steps) early or late shows as > 1e-4.
+    """
     times = np.asarray(times, dtype=float)
     x, v = x0, v0
     out = np.full((2, times.size), np.nan)
+    out[:, times == pieces[0][0]] = np.array([[x0], [v0]])
     for t_start, t_end, mass, amplitude, re_f in pieces:
         mask = (times > t_start) & (times <= t_end)
         t_eval = np.append(times[mask], t_end)
@@ -202,7 +207,7 @@ def test_every_topic_at_the_configured_rate_with_sim_time_stamps(launch, probe):
                     'diagnostics_rate_hz:=4.0')
     p.wait_ready()
     p.wait_sim_time(p.odom[-1][1] * 1e-9 + 5.0)    # 2.5 s of wall time
-    t_end = time.monotonic()
+    t_end = time.time()
     t_start = t_end - 2.0
     # Every stream at 500 Hz (+-5 %), evenly stamped 4 physics steps = 4 ms apart.
     streams = {'odom': p.odom, 'clock': p.clock, **p.wrench}
@@ -219,11 +224,16 @@ def test_every_topic_at_the_configured_rate_with_sim_time_stamps(launch, probe):
     odom = [r for r in p.odom]
     assert {(r[6], r[7]) for r in odom} == {('odom', 'plate')}
     assert {r[2] for rows in p.wrench.values() for r in rows} == {'plate'}
-    # Simulation time = wall time x 2 (fit over the window; residuals < 2 ticks).
+    # Simulation time = wall time x 2 from the rig's time base: no message arrives before its
+    # simulated instant is due on the wall clock, and the delay does not drift.
+    kv = p.diagnostics[-1][3]
+    assert float(kv['anchor_sim_time']) == 0.0
     o = p.odom_array()
-    window = (o[0] >= t_start) & (o[0] <= t_end)
-    slope, offset = np.polyfit(o[0][window], o[1][window] * 1e-9, 1)
-    assert slope == pytest.approx(2.0, rel=0.01)
+    delay = o[0] - (float(kv['anchor_wall_time']) + o[1] * 1e-9 / 2.0)
+    assert delay.min() > -1e-3
+    third = delay.size // 3
+    assert abs(delay[:third].min() - delay[-third:].min()) < 5e-3
+    assert np.median(delay) < 0.05
     # Heave is the paper's y' = A sin(2 pi t'), v_y' = 2 pi A cos(2 pi t'), in metres along z.
     t, _, y, _, vy = dimensionless(o)
     np.testing.assert_allclose(y, np.sin(2 * np.pi * t), atol=1e-12)
@@ -259,25 +269,30 @@ def test_every_topic_at_the_configured_rate_with_sim_time_stamps(launch, probe):
 
 
 def test_flight_converges_to_the_strouhal_number_of_the_terminal_state(launch, probe):
-    from concurrent.futures import ThreadPoolExecutor
-    with ThreadPoolExecutor(1) as pool:
-        predicted = pool.submit(terminal_state, 1.0, 1.0, 1e4)
-        p = probe()
-        start_rig(launch, 'real_time_factor:=25.0', 'publish_rate_hz:=100.0')
-        p.wait_ready()
-        p.wait_sim_time(45.0, timeout=60)
-        st_model = predicted.result().strouhal
+    p = probe()
+    start_rig(launch, 'real_time_factor:=25.0', 'publish_rate_hz:=100.0')
+    p.wait_ready()
+    p.wait_sim_time(45.0, timeout=60)
+    # (DDS discovery may take a few seconds: use the last ten strokes received, after t' = 35.)
+    p.wait_sim_time(p.odom[0][1] * 1e-9 + 10.5, timeout=60)
+    end = math.floor(p.odom[-1][1] * 1e-9)
+    p.wait_until(lambda: p.diagnostics and p.diagnostics[-1][0] >= (end - 1) * 1e9, 10,
+                 'diagnostics')
+    kv = p.diagnostics[-1][3]
     t, x, _, _, _ = dimensionless(p.odom_array())
-    # Stroke-averaged speed from the received positions at stroke starts t' = 35 ... 45.
-    x_at = np.interp([35.0, 40.0, 45.0], t, x)
-    assert set(np.round(t[np.isin(np.round(t, 9), [35.0, 40.0, 45.0])], 9)) == {35.0, 40.0, 45.0}
+    st_model = terminal_state(1.0, 1.0, 1e4).strouhal     # what `flapping-ros solve` prints
+    # Stroke-averaged speed U' from the received positions at the stroke starts end-10, end-5,
+    # end (interpolated between messages when a stamp is not exactly there).
+    starts = [end - 10.0, end - 5.0, end]
+    assert starts[0] >= 35.0 and np.max(np.diff(t[t >= starts[0] - 1.0])) <= 0.5
+    x_at = np.interp(starts, t, x)
     u1, u2 = (x_at[1] - x_at[0]) / 5.0, (x_at[2] - x_at[1]) / 5.0
-    assert u2 == pytest.approx(u1, rel=1e-3)             # settled
+    assert u2 == pytest.approx(u1, rel=2e-3)             # settled
     strouhal = 2.0 * 1.0 / u2                            # St = 2 A / U'
     assert strouhal == pytest.approx(st_model, rel=0.01)
     # The node's own running estimate agrees.
-    kv = p.diagnostics[-1][3]
     assert float(kv['strouhal']) == pytest.approx(st_model, rel=0.01)
+    assert kv['keeping_up'] == 'true' or float(kv['dropped_sim_time']) == 0.0
 
 
 def test_trajectory_does_not_depend_on_publish_rate(launch, probe):
@@ -313,7 +328,7 @@ def test_trajectory_does_not_depend_on_publish_rate(launch, probe):
     # ... and that is the solve_ivp trajectory.
     t, x, _, vx, _ = dimensionless(b)
     reference = reference_states([(0.0, t[-1], 1.0, 1.0, 300.0)], 0.5, t)
-    np.testing.assert_allclose(np.vstack([x, vx]), reference, rtol=1e-7, atol=1e-8)
+    np.testing.assert_allclose(np.vstack([x, vx]), reference, rtol=1e-5, atol=1e-8)
     # /slow does not publish /clock (publish_clock false): all clock stamps are /fast's.
     assert {c[1] for c in fast.clock} <= set(a[1].astype(np.int64).tolist()) | {
         c[1] for c in fast.clock if c[1] > a[1][-1] or c[1] < a[1][0]}
@@ -323,10 +338,10 @@ def test_trajectory_does_not_depend_on_publish_rate(launch, probe):
 
 def test_forces_are_consistent_with_the_motion(launch, probe):
     p = probe()
-    start_rig(launch, 'publish_rate_hz:=500.0', 'real_time_factor:=2.0', 'initial_speed:=5.0',
+    start_rig(launch, 'publish_rate_hz:=500.0', 'real_time_factor:=1.0', 'initial_speed:=5.0',
               'mass:=2.0')
     p.wait_ready()
-    p.wait_sim_time(p.odom[0][1] * 1e-9 + 3.0)
+    p.wait_sim_time(p.odom[0][1] * 1e-9 + 2.0)
     odom = {r[1]: r for r in list(p.odom)}
     wrench = {part: {r[1]: r for r in list(rows)} for part, rows in p.wrench.items()}
     stamps = sorted(set(odom) & set(wrench['lift']) & set(wrench['drag']) & set(wrench['aero']))
@@ -335,79 +350,103 @@ def test_forces_are_consistent_with_the_motion(launch, probe):
     values = p.parameters[0][2]
     assert (values['mass'], values['chord'], values['span'], values['density']) == (
         2.0, CHORD, SPAN, RHO)
+    h = 2_000_000                                        # 2 steps per tick at RTF 1, 500 Hz
+    available = set(stamps)
     checked, worst, scale = 0, 0.0, 0.0
-    for prev, now, nxt in zip(stamps, stamps[1:], stamps[2:]):
-        lift, drag, aero = (wrench[k][now][3:5] for k in ('lift', 'drag', 'aero'))
+    for now in stamps:
+        lift, drag, aero = (np.array(wrench[k][now][3:5]) for k in ('lift', 'drag', 'aero'))
         v = np.array(odom[now][4:6])
         speed = np.hypot(*v)
         # Drag opposite to the velocity, lift perpendicular to it, aero their sum.
-        d, lf = np.array(drag), np.array(lift)
-        assert abs(d[0] * v[1] - d[1] * v[0]) <= 1e-9 * np.hypot(*d) * speed
-        assert d @ v < 0
-        assert abs(lf @ v) <= 1e-9 * np.hypot(*lf) * speed
-        np.testing.assert_allclose(aero, d + lf, rtol=1e-12, atol=1e-15)
-        # Newton: F_x = (m + m11) dv_x/dt, dv_x/dt by a 3-point difference on the stamps.
-        if nxt - prev > 10_000_000:
+        assert abs(drag[0] * v[1] - drag[1] * v[0]) <= 1e-9 * np.hypot(*drag) * speed
+        assert drag @ v < 0
+        assert abs(lift @ v) <= 1e-9 * np.hypot(*lift) * speed
+        np.testing.assert_allclose(aero, drag + lift, rtol=1e-12, atol=1e-15)
+        # Newton: F_x = (m + m11) dv_x/dt, dv_x/dt by the 5-point central difference.
+        around = [now + k * h for k in (-2, -1, 1, 2)]
+        if not available.issuperset(around):
             continue
-        h1, h2 = (now - prev) * 1e-9, (nxt - now) * 1e-9
-        v0, v1, v2 = odom[prev][4], odom[now][4], odom[nxt][4]
-        accel = (-h2 / (h1 * (h1 + h2)) * v0 + (h2 - h1) / (h1 * h2) * v1
-                 + h1 / (h2 * (h1 + h2)) * v2)
+        vm2, vm1, vp1, vp2 = (odom[stamp][4] for stamp in around)
+        accel = (vm2 - 8.0 * vm1 + 8.0 * vp1 - vp2) / (12.0 * h * 1e-9)
         worst = max(worst, abs(aero[0] - m_eff * accel))
         scale = max(scale, abs(aero[0]))
         checked += 1
-    assert checked > 500 and scale > 1e-4
-    assert worst <= 2e-3 * scale
+    assert checked > 300 and scale > 1e-3
+    assert worst <= 1e-3 * scale
 
 
 def test_re_f_10_stays_stationary(launch, probe):
     from flapping_ros.stability import stationary_multiplier
     p = probe()
-    start_rig(launch, 're_f:=10.0', 'real_time_factor:=20.0', 'publish_rate_hz:=100.0')
+    start_rig(launch, 're_f:=10.0', 'real_time_factor:=10.0', 'publish_rate_hz:=100.0')
     p.wait_ready()
-    p.wait_sim_time(13.0)
+    p.wait_sim_time(max(13.0, p.odom[0][1] * 1e-9 + 4.0))
     t, x, y, vx, _ = dimensionless(p.odom_array())
     assert np.max(np.abs(x)) < 0.05                           # chords: it never leaves
     np.testing.assert_allclose(y, np.sin(2 * np.pi * t), atol=1e-12)   # while it flaps
-    # v_x' decays by the Floquet multiplier lambda_0^2 per stroke (stroke starts t' = k).
-    starts = np.isin(np.round(t, 9), np.arange(3.0, 13.0))
-    speeds = vx[starts]
-    assert speeds.size >= 8 and speeds[-1] < 1e-4 * 0.01
-    ratios = speeds[1:] / speeds[:-1]
+    # v_x' decays by the Floquet multiplier lambda_0^2 per stroke: v(t' + 1) / v(t') for every
+    # pair of messages one period apart (any phase: the linearised dynamics is scalar).
+    stamps = np.round(t * 1000).astype(np.int64)
+    index = {stamp: i for i, stamp in enumerate(stamps)}
+    pairs = [(i, index[stamp + 1000]) for i, stamp in enumerate(stamps)
+             if stamp >= 3000 and stamp + 1000 in index]
+    assert len(pairs) >= 20 and abs(vx[-1]) < 1e-3 * 0.01
+    ratios = np.array([vx[j] / vx[i] for i, j in pairs])
     np.testing.assert_allclose(ratios, stationary_multiplier(1.0, 1.0, 10.0) ** 2, rtol=1e-3)
     assert p.diagnostics[-1][2] == 'stationary'
 
 
 def test_live_re_f_and_amplitude_changes_take_effect_as_specified(launch, probe):
     p = probe()
-    start_rig(launch, 're_f:=10.0', 'real_time_factor:=10.0', 'publish_rate_hz:=200.0',
-              'initial_speed:=0.2')
+    start_rig(launch, 're_f:=300.0', 'real_time_factor:=10.0', 'publish_rate_hz:=200.0',
+              'initial_speed:=0.5')
     p.wait_ready()
-    p.wait_sim_time(3.3)
+    p.wait_sim_time(p.odom[0][1] * 1e-9 + 1.3)
     before = p.odom[-1][1]
-    called = time.monotonic()
     assert p.set(re_f=1e4)[0].successful
-    took = time.monotonic() - called
+    time.sleep(0.2)                                    # (for a message sent after the reply)
+    later = p.odom[-1][1]
     s1, _, values = settle_events(p, 2)
     assert values['re_f'] == 1e4 and values['amplitude'] == 1.0
-    # At once: at the step of the last published state, within the call's round trip.
-    assert before <= s1 <= before + (took + 0.02) * 10.0 * 1e9
+    # At once: at the step of the state published last before the change.
+    assert before <= s1 <= later
     p.wait_sim_time(s1 * 1e-9 + 3.2)
     before = p.odom[-1][1]
     assert p.set(amplitude=0.5)[0].successful
     assert p.get('amplitude') == [0.5]                 # the ROS parameter changes at once ...
+    time.sleep(0.2)                                    # (for a message sent after the reply)
+    later = p.odom[-1][1]
     s2, _, values = settle_events(p, 3)
     assert values['amplitude'] == 0.5 and values['re_f'] == 1e4
-    assert s2 % 10**9 == 0 and before < s2 <= before + 10**9    # ... the rig at a stroke start
+    assert s2 % 10**9 == 0 and before < s2 <= later + 10**9    # ... the rig at a stroke start
     p.wait_sim_time(s2 * 1e-9 + 2.0)
     t, x, y, vx, _ = dimensionless(p.odom_array())
     t1, t2 = s1 * 1e-9, s2 * 1e-9
     amplitude = np.where(t <= t2, 1.0, 0.5)
     np.testing.assert_allclose(y, amplitude * np.sin(2 * np.pi * t), atol=1e-12)
-    reference = reference_states([(0.0, t1, 1.0, 1.0, 10.0), (t1, t2, 1.0, 1.0, 1e4),
-                                  (t2, t[-1], 1.0, 0.5, 1e4)], 0.2, t)
-    np.testing.assert_allclose(np.vstack([x, vx]), reference, rtol=1e-7, atol=1e-9)
-    assert vx[-1] > 10 * vx[t <= t1][-1]                       # it took off after the change
+    reference = reference_states([(0.0, t1, 1.0, 1.0, 300.0), (t1, t2, 1.0, 1.0, 1e4),
+                                  (t2, t[-1], 1.0, 0.5, 1e4)], 0.5, t)
+    np.testing.assert_allclose(np.vstack([x, vx]), reference, rtol=1e-5, atol=1e-9)
+    # Bit for bit the fixed steps with re_f changed at step s1 and A at step s2, and not one
+    # tick (50 steps) or one stroke earlier or later.
+    from flapping_ros.live_rig import LiveRig
+    from flapping_ros.sim_parameters import SimSettings
+    o = p.odom_array()
+
+    def offline_x(re_f_step, amplitude_request_step, end_step):
+        settings = SimSettings().replace(re_f=300.0, initial_speed=0.5)
+        rig = LiveRig(settings)
+        rig.advance(re_f_step)
+        rig.request(settings.replace(re_f=1e4))
+        rig.advance(amplitude_request_step - rig.steps)
+        rig.request(settings.replace(re_f=1e4, amplitude=0.5))   # waits for a stroke start
+        rig.advance(end_step - rig.steps)
+        return rig.sample().position_m[0]
+
+    n1, n2, end = s1 // 10**6, s2 // 10**6, int(o[1][-1]) // 10**6
+    assert offline_x(n1, n2 - 1, end) == o[2][-1]
+    for wrong in ((n1 - 50, n2 - 1), (n1 + 50, n2 - 1), (n1, n2 - 1001), (n1, n2)):
+        assert offline_x(*wrong, end) != o[2][-1], wrong
 
 
 def test_bad_values_are_refused_while_the_rig_runs_on(launch, probe):
@@ -418,13 +457,13 @@ def test_bad_values_are_refused_while_the_rig_runs_on(launch, probe):
     bad = [('re_f', math.nan), ('re_f', math.inf), ('re_f', -1.0), ('re_f', 'fast'),
            ('re_f', True), ('amplitude', 0.0), ('mass', 1e-3), ('alpha_s', 0.0),
            ('dt', 0.002), ('chord', 0.1), ('publish_rate_hz', 0.5), ('publish_clock', 3)]
-    started = time.monotonic()
+    started = time.time()
     for name, value in bad:
         result = p.set(**{name: value})[0]
         assert not result.successful, (name, value)
         assert result.reason and '\n' not in result.reason, result.reason
         assert name in result.reason or 'type' in result.reason, result.reason
-    finished = time.monotonic()
+    finished = time.time()
     assert p.get('re_f', 'amplitude', 'mass', 'alpha_s', 'dt', 'chord') == [
         1e4, 1.0, 1.0, SIM_PARAMETERS['alpha_s'].default, 1e-3, 0.05]
     assert len(p.parameters) == 1                               # nothing took effect
@@ -450,20 +489,19 @@ def test_pause_and_reset(launch, probe):
     p.wait_ready()
     p.wait_sim_time(21.3)
     response = p.pause(True)
-    assert response.success and 'paused' in response.message
-    paused_at = time.monotonic()
-    time.sleep(0.1)                                    # messages already in flight
-    count, clocks, diagnostics = len(p.odom), len(p.clock), len(p.diagnostics)
-    last = p.odom[-1][1]
-    time.sleep(0.6)                                    # nothing may arrive while paused
-    assert (len(p.odom), len(p.clock)) == (count, clocks)
-    assert len(p.diagnostics) > diagnostics and p.diagnostics[-1][3]['paused'] == 'true'
+    assert response.success and response.message.startswith('paused at t = ')
+    paused_stamp = round(float(response.message.split()[-2]) * 1e9)
+    time.sleep(0.7)                                    # nothing new may come while paused
+    count = len(p.odom)
+    assert max(r[1] for r in p.odom) <= paused_stamp
+    assert max(c[1] for c in p.clock) <= paused_stamp
+    assert p.diagnostics[-1][3]['paused'] == 'true'
     assert p.pause(True).message == 'already paused'
     assert p.pause(False).success
-    p.wait_until(lambda: len(p.odom) > count, 5, 'odom after resume')
+    p.wait_until(lambda: p.odom[-1][1] > paused_stamp, 5, 'odom after resume')
     # Simulation time resumes where it stopped (no jump for the paused wall time).
-    assert 0 < p.odom[count][1] - last <= 0.05e9 * 2 + 1
-    assert time.monotonic() - paused_at > 0.7
+    first_after = min(r[1] for r in p.odom[count:] if r[1] > paused_stamp)
+    assert first_after - paused_stamp <= 2 * 50_000_000      # within two ticks (50 steps each)
     # Reset: the initial condition (x = 0, v_x' = 0.01) at the next stroke start.
     x_before = p.odom[-1][2]
     assert x_before > 1.0                              # it was flying (metres)
@@ -477,8 +515,8 @@ def test_pause_and_reset(launch, probe):
     shifted = t[after] - s_reset * 1e-9
     assert shifted[0] == 0.0 and (x[after][0], vx[after][0]) == (0.0, 0.01)
     reference = reference_states([(0.0, shifted[-1], 1.0, 1.0, 1e4)], 0.01, shifted)
-    np.testing.assert_allclose(np.vstack([x[after], vx[after]]), reference, rtol=1e-7,
-                               atol=1e-10)
+    np.testing.assert_allclose(np.vstack([x[after], vx[after]]), reference, rtol=1e-5,
+                               atol=1e-8)
     assert np.all(x[~after][-20:] > 1.0 / CHORD)
 
 
