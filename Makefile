@@ -11,7 +11,7 @@ export MPLBACKEND := Agg
 
 STAMP := $(VENV)/.installed
 
-.PHONY: setup demo test bench paper clean
+.PHONY: setup demo sim test bench paper clean
 
 setup: $(STAMP)
 
@@ -24,11 +24,20 @@ $(STAMP): requirements.txt requirements-dev.txt constraints.txt setup.py setup.c
 demo: $(STAMP)
 	$(BIN)/python -m flapping_ros.demo --out out/demo
 
+# The live rig for a short demo (ROS 2 node flapping_sim; watch it with ros2 topic echo /odom).
+SIM_SECONDS ?= 30
+sim: $(STAMP)
+	$(BIN)/flapping-ros sim --duration $(SIM_SECONDS) --ros-args --params-file config/sim.yaml -p real_time_factor:=2.0
+
 test: $(STAMP)
 	$(BIN)/python -m pytest -q test
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_terminal_state.py
+
+# The paper's figures, tables and the bifurcation analysis (PNG, CSV, JSON in out/paper).
+paper: $(STAMP)
+	$(BIN)/flapping-ros paper --out out/paper
 
 clean:
 	rm -rf $(VENV) build install log out

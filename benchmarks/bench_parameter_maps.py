@@ -67,10 +67,10 @@ def main(argv=None):
         m, a, r = maps.masses[i], maps.amplitudes[j], maps.re_f[k]
         t0 = time.perf_counter()
         run = run_until_settled(m, a, r, tol=1e-8, max_strokes=20000)
-        slope_paper = fitted_growth_rate(m, a, r, 0.01, min(12.0, 3 * abs(maps.tau_prime[i, j, k])))
+        window = min(12.0, 3 * abs(maps.tau_prime[i, j, k]))
+        slope_paper = fitted_growth_rate(m, a, r, 0.01, window)
         t_brute += time.perf_counter() - t0
-        slope_small = fitted_growth_rate(m, a, r, 1e-5 * a,
-                                         min(12.0, 3 * abs(maps.tau_prime[i, j, k])))
+        slope_small = fitted_growth_rate(m, a, r, 1e-5 * a, window)
         rows.append((m, a, r, maps.strouhal[i, j, k], run, 1 / slope_paper, 1 / slope_small,
                      maps.tau_prime[i, j, k]))
         print(f'\rbrute force {count}/{len(picks)} (M={m:g}, A={a:.3g}, Re_f={r:.4g}: '

@@ -18,7 +18,6 @@ on one core, i.e. the real-time factor the node could reach if publishing cost n
 """
 import argparse
 import json
-import math
 import os
 import subprocess
 import sys
@@ -165,7 +164,7 @@ def sustained(listener, rtf, window):
     dropped = float(diagnostics[-1]['dropped_sim_time']) > float(
         listener.diagnostics[d0 - 1]['dropped_sim_time'])
     keeping_up = all(d['keeping_up'] == 'true' for d in diagnostics[1:])
-    return achieved >= 0.98 * rtf and keeping_up and not dropped, achieved
+    return bool(achieved >= 0.98 * rtf and keeping_up and not dropped), float(achieved)
 
 
 def highest_rtf(listener, window):

@@ -396,7 +396,14 @@ class BagReader:
         self.warnings = []
         self.metadata = None
         self.mcap_path = self._locate()
-        self.size = self.mcap_path.stat().st_size
+        try:
+            self.size = self.mcap_path.stat().st_size
+            with open(self.mcap_path, 'rb'):
+                pass
+        except OSError as error:
+            raise FlappingInputError(
+                f'{self.mcap_path}: cannot be read ({error.strerror}); check its permissions') \
+                from None
         self.profile = None
         self.library = None
         self.complete = False

@@ -338,8 +338,7 @@ def bifurcation_diagram(mass, amplitude, c=PAPER, re_f_max=1.0e5, n_grid=97, met
 
 def _fold_of_ratio(ratio, c, method):
     fold = find_fold(1.0, ratio, c, method)
-    return (math.nan,) * 3 if fold is None else (fold.re_f, fold.strouhal,
-                                                 fold.mean_speed / ratio)
+    return (math.nan, math.nan) if fold is None else (fold.re_f, fold.strouhal)
 
 
 @dataclasses.dataclass

@@ -73,14 +73,17 @@ class _Child:
 
 
 class _Operator:
-    """What a user does from another terminal: watch /clock, ``ros2 param set``."""
+    """What a user does from another terminal: watch the rig, ``ros2 param set``.
+
+    It follows the simulation time from the rig's diagnostics (header stamp, 10 Hz): cheap,
+    unlike taking all 1000 /clock messages a second on this small machine.
+    """
 
     def __init__(self, domain):
         import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
         from rcl_interfaces.srv import SetParameters
         from rclpy.executors import SingleThreadedExecutor
-        from rclpy.qos import QoSProfile, ReliabilityPolicy
-        from rosgraph_msgs.msg import Clock
 
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain)
@@ -88,12 +91,12 @@ class _Operator:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.sim_time = -1.0
-        self.node.create_subscription(Clock, '/clock', self._on_clock, QoSProfile(
-            depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
         self.client = self.node.create_client(SetParameters, '/flapping_sim/set_parameters')
 
-    def _on_clock(self, message):
-        self.sim_time = message.clock.sec + message.clock.nanosec * 1e-9
+    def _on_diagnostics(self, message):
+        stamp = message.header.stamp
+        self.sim_time = max(self.sim_time, stamp.sec + stamp.nanosec * 1e-9)
 
     def wait_until(self, seconds, timeout=120.0):
         deadline = time.monotonic() + timeout
@@ -151,7 +154,8 @@ def main(argv=None):
         recorder.wait_for('recording to')
         sim = _Child('sim', [os.path.join(bindir, 'sim'), '--ros-args', '--params-file',
                              _config_file(), '-p', f'frequency:={FREQUENCY}', '-p',
-                             f're_f:={SCHEDULE[0][0]}', '-p', 'real_time_factor:=0.05'], env)
+                             f're_f:={SCHEDULE[0][0]}', '-p', 'real_time_factor:=0.05',
+                             '-p', 'diagnostics_rate_hz:=10.0'], env)
         children.append(sim)
         recorder.wait_for('subscribed to /odom')
         recorder.wait_for('subscribed to /rig/parameters')

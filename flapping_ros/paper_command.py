@@ -14,12 +14,12 @@ import time
 import numpy as np
 
 from .cli_options import add_constants_arguments, constants_from_args, json_ready
-from .constants import CONSTANT_SPECS, PAPER
+from .constants import PAPER
 from .errors import FlappingInputError
 from .integrate import PAPER_INITIAL_SPEED
 from .stability import critical_re_f_eq_5_2, tau_prime_star_eq_5_3
 
-FIGURES = ('fig2', 'fig3', 'fig4', 'fig5', 'table1', 'bifurcation')
+FIGURES = ('fig2', 'fig3', 'bifurcation', 'fig4', 'fig5', 'table1')
 #: Table 1 of the paper, and the other headline values its text gives.
 PAPER_VALUES = {
     're_f_star': {'paper': 25, 'previous': [('20 to 55', 'Vandenberghe et al. 2004'),
@@ -43,7 +43,8 @@ def _one_line_errors(parser):
 
 def add_arguments(parser):
     _one_line_errors(parser)
-    parser.add_argument('--out', default='paper_out', help='output directory (default: %(default)s)')
+    parser.add_argument('--out', default=os.path.join('out', 'paper'),
+                        help='output directory (default: %(default)s)')
     parser.add_argument('--figures', nargs='+', default=list(FIGURES), metavar='NAME',
                         help='what to produce, any of: ' + ', '.join(FIGURES) + ' (default: all)')
     parser.add_argument('--mass', '-M', default='1', help='M for Figs. 3, 5 and the bifurcation '
@@ -66,8 +67,8 @@ def add_arguments(parser):
                         help='Re_f range of the stepwise sweeps (default: 15 30)')
     parser.add_argument('--sweep-step', default='0.5', help='Re_f step of the sweeps '
                         '(default: 0.5)')
-    parser.add_argument('--t-end', default='30', help="length of the Fig. 3 runs [periods] "
-                        '(default: 30)')
+    parser.add_argument('--t-end', default='40', help="length of the Fig. 3 runs [periods] "
+                        '(default: 40)')
     parser.add_argument('--sensitivity-re-f', default='1e5',
                         help="Re_f of tau'* and St* (default: 1e5)")
     parser.add_argument('--perturbation', default='0.1',
@@ -317,7 +318,7 @@ class PaperRun:
             re_f=np.geomspace(*cfg.re_f_range, n), map_masses=np.geomspace(*cfg.mass_range, n),
             map_amplitudes=np.geomspace(*cfg.amplitude_range, n), c=cfg.c, v0=cfg.v0,
             tau_star_re_f=cfg.sensitivity_re_f, workers=cfg.workers, progress=cfg.progress)
-        fold = self.fold_map() if 'bifurcation' in cfg.figures else None
+        fold = self._cache.get('fold_map')   # panel (e) if the bifurcation stage made it
         plot_fig4(maps, fold, self.path('fig4_parameter_maps.png'))
         for name in maps.write(cfg.out):
             self.files.append(name)
@@ -385,14 +386,15 @@ class PaperRun:
                 timings[name] = round(time.monotonic() - start, 2)
                 self.log(f'{name} done in {timings[name]:.1f} s')
         head = self.headline()
+        # inf when 2 C_L^{pi/4} = C_D^{pi/2,HR}: no growth at any Re_f.
+        tau_limit = tau_prime_star_eq_5_3(cfg.mass, cfg.amplitude, cfg.c)
         summary = {
             'inputs': {'mass': cfg.mass, 'amplitude': cfg.amplitude, 're_f_range': cfg.re_f_range,
                        'v0': cfg.v0, 'constants': cfg.c.as_dict(),
                        'changed_constants': {k: v for k, v in cfg.c.as_dict().items()
                                              if v != getattr(PAPER, k)}},
             'headline': {**head, 're_f_star_eq_5_2': critical_re_f_eq_5_2(cfg.c),
-                         'tau_star_eq_5_3': tau_prime_star_eq_5_3(cfg.mass, cfg.amplitude,
-                                                                  cfg.c),
+                         'tau_star_eq_5_3': tau_limit,
                          'sensitivity_re_f': cfg.sensitivity_re_f},
             **self.results,
             'seconds': timings,
@@ -425,19 +427,20 @@ def format_text(summary):
         "the paper's"
     lines = [f"M = {inp['mass']:g}, A = {inp['amplitude']:g}, constants: {changed}",
              f"  Re_f* (sign change of Floquet tau')  {num(h['re_f_star'], '.6f')}"
-             f"   eq. 5.2: {num(h['re_f_star_eq_5_2'], '.6f')}   paper: 25",
+             f"   eq. 5.2: {num(h['re_f_star_eq_5_2'], '.6f')}   paper*: 25",
              f"  tau'* at Re_f = {h['sensitivity_re_f']:g}           {num(h['tau_star'], '.6f')}"
-             f"   eq. 5.3 limit: {num(h['tau_star_eq_5_3'], '.6f')}   paper: 2.5",
+             f"   eq. 5.3 limit: {num(h['tau_star_eq_5_3'], '.6f')}   paper*: 2.5",
              f"  St* at Re_f = {h['sensitivity_re_f']:g}             {num(h['st_star'], '.6f')}"
-             f"   paper: 0.2"]
+             f"   paper*: 0.2"]
     if 'fold_re_f' in h:
         lines.append(f"  fold (lowest Re_f with flight)      {num(h['fold_re_f'], '.6f')}"
-                     f"   paper (stepwise): 18")
+                     f"   paper* (stepwise): 18")
     if 'sweep_take_off' in h:
         def bracket(b):
             return 'not seen' if b is None else f'between {b[0]:g} and {b[1]:g}'
         lines.append(f"  stepwise sweeps: take-off {bracket(h['sweep_take_off'])}, landing "
                      f"{bracket(h['sweep_landing'])}")
+    lines.append("(* the paper's values, for its constants at M = A = 1)")
     lines.append(f"wrote {len(summary['files'])} files to "
                  f"{os.path.dirname(summary['files'][-1]) or '.'}")
     return '\n'.join(lines)

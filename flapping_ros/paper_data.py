@@ -12,7 +12,7 @@ from scipy.optimize import brentq
 from .coefficients import (attached_drag, attached_lift, drag_coefficient, lift_coefficient,
                            separated_drag, separated_lift)
 from .constants import PAPER
-from .growth_fit import fit_growth
+from .growth_fit import fit_growth, fitted_tau_prime
 from .integrate import PAPER_INITIAL_SPEED, reference_run
 from .progress import Progress, map_tasks
 from .return_map import terminal_states_batch
@@ -59,8 +59,9 @@ def transects(c=PAPER, re=TRANSECT_RE, n_alpha=361):
 def equilibrium_angles(re, c=PAPER, n_scan=2000):
     """Fig. 2(f): attack angles in (0, 90 deg) [rad] where C_L/C_D = cot(alpha) at this Re.
 
-    Roots of C_L sin(alpha) - C_D cos(alpha) (the horizontal force balance of section 5 at
-    steady v_y); the trivial root alpha = 90 deg (stationary) is left out.
+    Roots of C_L sin(alpha) - C_D cos(alpha) (the horizontal force balance of the paper's
+    equilibrium analysis at steady v_y); the trivial root alpha = 90 deg (stationary) is left
+    out.
     """
     def balance(alpha):
         return lift_coefficient(alpha, re, c) * np.sin(alpha) - drag_coefficient(alpha, re, c) \
@@ -108,7 +109,6 @@ def trajectories(mass=1.0, amplitude=1.0, re_f=TRAJECTORY_RE_F, t_end=30.0, c=PA
 
 
 def _fit_task(mass, amplitude, re_f, c, v0):
-    from .growth_fit import fitted_tau_prime
     return fitted_tau_prime(mass, amplitude, re_f, c, v0=v0).tau_prime
 
 

@@ -12,7 +12,7 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib import colors  # noqa: E402
-from matplotlib.patches import Arc, FancyArrowPatch  # noqa: E402
+from matplotlib.patches import Arc, FancyArrowPatch, Rectangle  # noqa: E402
 
 from .coefficients import normal_drag, skin_friction_drag  # noqa: E402
 from .constants import CONSTANT_SYMBOLS, PAPER  # noqa: E402
@@ -46,6 +46,22 @@ def _power_of_ten(value):
     if abs(exponent - round(exponent)) < 1e-9:
         return f'10^{{{int(round(exponent))}}}'
     return f'{value:g}'
+
+
+def _legend(ax, **options):
+    """A legend only if something is labelled (degenerate constants can leave nothing)."""
+    if ax.get_legend_handles_labels()[1]:
+        ax.legend(**options)
+
+
+def _mark_re_f_star(ax, value, label=None, text=False):
+    """Dotted vertical line at Re_f* (nothing if the stationary state never loses stability)."""
+    if not (math.isfinite(value) and value > 0):
+        return
+    ax.axvline(value, color='0.4', ls=':', lw=1, label=label)
+    if text:
+        ax.text(value, 0.95, rf' $Re_f^* = {value:.2f}$', transform=ax.get_xaxis_transform(),
+                fontsize=8)
 
 
 def _save(fig, path):
@@ -109,7 +125,7 @@ def plot_fig2(maps, transect, ratio_curves, c=PAPER, path='fig2_coefficients.png
             (axes[1, 1], 'drag', 'e',
              (r'$C_D^0 + C_D^I \sin^2\alpha$', r'$C_D^{\pi/2} \sin^2\alpha$'))):
         ax.axvspan(*stall, color='0.85', zorder=0, label='stall')
-        ax.plot(tdeg, transect[key], 'k', lw=2, label=f'eq. 2.4, $Re = 10^{{{math.log10(re_t):.0f}}}$')
+        ax.plot(tdeg, transect[key], 'k', lw=2, label=f'eq. 2.4, $Re = {_power_of_ten(re_t)}$')
         ax.plot(tdeg, transect[key + '_attached'], '--', color='m', lw=1.2, label=forms[0])
         ax.plot(tdeg, transect[key + '_separated'], ':', color='m', lw=1.6, label=forms[1])
         ax.set_xlim(0, 90)
@@ -130,8 +146,8 @@ def plot_fig2(maps, transect, ratio_curves, c=PAPER, path='fig2_coefficients.png
     axes[1, 1].text(62, cd90 * 1.02, r'$C_D^{\pi/2}(Re)$', color='tab:blue')
     axes[1, 1].axhline(cd0, color='tab:blue', ls='--', lw=0.8)
     axes[1, 1].text(62, cd0 + 0.05, r'$C_D^{0}(Re)$', color='tab:blue')
-    axes[1, 0].legend(fontsize=7, loc='upper right')
-    axes[1, 1].legend(fontsize=7, loc='upper left')
+    _legend(axes[1, 0], fontsize=7, loc='upper right')
+    _legend(axes[1, 1], fontsize=7, loc='upper left')
     ax = axes[1, 2]
     for re, alpha, ratio, eq in ratio_curves:
         colour = _re_colour(re)
@@ -147,7 +163,7 @@ def plot_fig2(maps, transect, ratio_curves, c=PAPER, path='fig2_coefficients.png
     ax.set_xticks([0, 15, 30, 45, 60, 75, 90])
     ax.set_xlabel(r'attack angle $\alpha$ [deg]')
     ax.set_ylabel(r'$C_L / C_D$')
-    ax.legend(fontsize=7, loc='upper right')
+    _legend(ax, fontsize=7, loc='upper right')
     _label(ax, 'f')
     return _save(fig, path)
 
@@ -195,7 +211,7 @@ def plot_fig3(traj, curve, sweep, diagram, re_f_star, path='fig3_dynamics.png'):
         spacing = np.nanmax(x + spacing) + 20.0
     ax.set_xlabel(r"position $x'$ (curves shifted apart)")
     ax.set_ylabel(r"time $t'$")
-    ax.legend(fontsize=8, loc='upper left')
+    _legend(ax, fontsize=8, loc='upper left')
     _label(ax, 'a')
     ax = axes[0, 1]
     for r, t, v in zip(traj.re_f, traj.t, traj.v):
@@ -203,7 +219,7 @@ def plot_fig3(traj, curve, sweep, diagram, re_f_star, path='fig3_dynamics.png'):
     ax.set_xlabel(r"time $t'$")
     ax.set_ylabel(r"speed $v_x'$")
     _label(ax, 'b')
-    inset = ax.inset_axes([0.1, 0.5, 0.4, 0.42])
+    inset = ax.inset_axes([0.17, 0.55, 0.26, 0.4])
     for r, t, v, fit in zip(traj.re_f, traj.t, traj.v, traj.fits):
         early = t <= 4.0
         inset.plot(t[early], np.abs(v[early]) / abs(v[0]), color=_re_colour(r), lw=1.0)
@@ -211,7 +227,7 @@ def plot_fig3(traj, curve, sweep, diagram, re_f_star, path='fig3_dynamics.png'):
         inset.plot(tt, np.exp(fit.intercept + tt / fit.tau_prime) / abs(v[0]), 'k:', lw=0.9)
     inset.set_yscale('log')
     inset.set_xlabel(r"$t'$", fontsize=8)
-    inset.set_ylabel(r"$v_x'/v_x'(0)$", fontsize=8)
+    inset.set_ylabel(r"$v_x'/v_x'(0)$", fontsize=7, labelpad=1)
     inset.tick_params(labelsize=7)
     inset.set_title('early times, log scale; dotted: fits', fontsize=7)
     # (c) Re_U against Re_f
@@ -228,10 +244,10 @@ def plot_fig3(traj, curve, sweep, diagram, re_f_star, path='fig3_dynamics.png'):
         st_star = curve.strouhal[flying][-1]
         ax.loglog(curve.re_f, 2 * curve.re_f / st_star, 'k:', lw=0.9,
                   label=rf'$Re_U = 2 Re_f / St^*$, $St^* = {st_star:.3f}$')
-    ax.axvline(re_f_star, color='0.4', ls=':', lw=1)
+    _mark_re_f_star(ax, re_f_star)
     ax.set_xlabel(r'flapping Reynolds number $Re_f$')
     ax.set_ylabel(r'flight Reynolds number $Re_U$')
-    ax.legend(fontsize=8)
+    _legend(ax, fontsize=8)
     _label(ax, 'c')
     # (d) hysteresis
     ax = axes[1, 0]
@@ -249,12 +265,10 @@ def plot_fig3(traj, curve, sweep, diagram, re_f_star, path='fig3_dynamics.png'):
         ax.set_xlim(lo - 0.5, hi + 0.5)
         top = max([s.re_u for s in up + down] + [1.0])
         ax.set_ylim(-0.05 * top, 1.1 * top)
-    ax.axvline(re_f_star, color='0.4', ls=':', lw=1)
-    ax.text(re_f_star, 0.95, rf' $Re_f^* = {re_f_star:.2f}$', transform=ax.get_xaxis_transform(),
-            fontsize=8)
+    _mark_re_f_star(ax, re_f_star, text=True)
     ax.set_xlabel(r'flapping Reynolds number $Re_f$')
     ax.set_ylabel(r'flight Reynolds number $Re_U$')
-    ax.legend(fontsize=7, loc='upper left')
+    _legend(ax, fontsize=7, loc='upper left')
     _label(ax, 'd')
     # (e) St against Re_f
     ax = axes[1, 1]
@@ -263,11 +277,11 @@ def plot_fig3(traj, curve, sweep, diagram, re_f_star, path='fig3_dynamics.png'):
         ax.axhline(curve.strouhal[flying][-1], color='k', ls='--', lw=0.9,
                    label=rf"$St^* = St(Re_f = {_power_of_ten(curve.re_f[-1])}) = "
                          rf"{curve.strouhal[flying][-1]:.3f}$")
-    ax.axvline(re_f_star, color='0.4', ls=':', lw=1)
+    _mark_re_f_star(ax, re_f_star)
     ax.set_ylim(0, 1.0)
     ax.set_xlabel(r'flapping Reynolds number $Re_f$')
     ax.set_ylabel(r'Strouhal number $St = 2Re_f/Re_U$')
-    ax.legend(fontsize=8)
+    _legend(ax, fontsize=8)
     _label(ax, 'e')
     # (f) tau' against Re_f
     ax = axes[1, 2]
@@ -280,14 +294,14 @@ def plot_fig3(traj, curve, sweep, diagram, re_f_star, path='fig3_dynamics.png'):
             label="line fit to $\\ln v_x'$ of runs (paper's method)")
     ax.set_xscale('log')
     ax.set_yscale('symlog', linthresh=1.0)
-    ax.axvline(re_f_star, color='0.4', ls=':', lw=1, label=rf'$Re_f^* = {re_f_star:.2f}$')
+    _mark_re_f_star(ax, re_f_star, label=rf'$Re_f^* = {re_f_star:.2f}$')
     ax.axhline(curve.tau_prime[-1], color='k', ls='--', lw=0.9,
                label=rf"$\tau'^* = {curve.tau_prime[-1]:.3f}$")
     ax.axhline(0, color='0.6', lw=0.6)
     ax.set_ylim(-1e3, 1e3)
     ax.set_xlabel(r'flapping Reynolds number $Re_f$')
     ax.set_ylabel(r"growth (+) / decay (-) time $\tau'$ [periods]")
-    ax.legend(fontsize=7, loc='lower right')
+    _legend(ax, fontsize=7, loc='lower right')
     _label(ax, 'f')
     return _save(fig, path)
 
@@ -304,7 +318,7 @@ def plot_fig4(maps, fold_map=None, path='fig4_parameter_maps.png'):
     st_cmap.set_over('#0b0b5e')   # St -> infinity (stationary): dark blue, as in the paper
     st_cmap.set_bad('0.6')        # no fixed point found
     st = np.where(np.isinf(maps.strouhal), 1e9, maps.strouhal)
-    st_norm = colors.LogNorm(vmin=0.15, vmax=2.0)
+    st_norm = colors.LogNorm(vmin=0.15, vmax=1.0)
     tau_norm = colors.SymLogNorm(linthresh=1.0, vmin=-1e3, vmax=1e3, base=10)
     for j in range(cols):
         for i in (0, 1):
@@ -334,10 +348,10 @@ def plot_fig4(maps, fold_map=None, path='fig4_parameter_maps.png'):
     fig.colorbar(mesh, ax=axes[0, :n_m].tolist(), label=r'Strouhal number $St$ '
                  '(dark blue: stationary, $St = \\infty$)', extend='max')
     fig.colorbar(mesh2, ax=axes[1, :n_m].tolist(), label=r"$\tau'$ [periods] (exact Floquet)")
+    tau_name = rf"$A\tau'^*/M$ at $Re_f = {_power_of_ten(maps.tau_star_re_f)}$"
     panels = [(maps.re_f_star, r"$Re_f^*$ (sign change of $\tau'$)", 'c', (20.0, 30.0),
                'viridis'),
-              (maps.tau_star_scaled,
-               rf"$A\tau'^*/M$ at $Re_f = {_power_of_ten(maps.tau_star_re_f)}$", 'd', (1.0, 3.0), 'viridis')]
+              (maps.tau_star_scaled, tau_name, 'd', (1.0, 3.0), 'viridis')]
     if fold_map is not None:
         panels.append((fold_map.re_f, r'fold $Re_f$ (lower hysteresis edge)', 'e',
                        (15.0, 25.0), 'viridis'))
@@ -353,7 +367,7 @@ def plot_fig4(maps, fold_map=None, path='fig4_parameter_maps.png'):
         ax.set_ylabel(r'amplitude $A$')
         finite = np.asarray(field)[np.isfinite(field)]
         if finite.size:
-            ax.set_title(f'{name}\nrange {finite.min():.10g} to {finite.max():.10g}',
+            ax.set_title(f'{name}\nrange {finite.min():.12g} to {finite.max():.12g}',
                          fontsize=9)
         fig.colorbar(mesh3, ax=ax, label=name)
         _label(ax, letter)
@@ -374,16 +388,17 @@ def plot_fig5(result, path='fig5_sensitivity.png', floor=0.01, ceiling=1e3):
         scores = np.array([result.score(q, p) for p in PAPER_ORDER])
         pos = x + (k - 1) * width
         shown = np.where(np.isfinite(scores), np.clip(scores, floor, ceiling), ceiling)
-        bars = ax.bar(pos[scores >= floor], shown[scores >= floor], width, bottom=0,
-                      color=SENSITIVITY_COLOURS[q], label=OUTPUT_SYMBOLS[q], edgecolor='k',
-                      lw=0.5)
-        del bars
+        ax.bar(pos[scores >= floor], shown[scores >= floor], width, bottom=0,
+               color=SENSITIVITY_COLOURS[q], edgecolor='k', lw=0.5)
+        ax.add_patch(Rectangle((0, 0), 0, 0, facecolor=SENSITIVITY_COLOURS[q], edgecolor='k',
+                               lw=0.5, label=OUTPUT_SYMBOLS[q]))   # legend entry, even if empty
         small = scores < floor
         ax.plot(pos[small], np.full(small.sum(), 1.4 * floor), '.', color=SENSITIVITY_COLOURS[q],
                 ms=9)
         for p_i in np.nonzero(~np.isfinite(scores) | (scores > ceiling))[0]:
-            ax.text(pos[p_i], ceiling * 1.12, r'$\infty$' if not np.isfinite(scores[p_i])
-                    else f'{scores[p_i]:.0e}', ha='center', fontsize=8,
+            text = ('n/a' if np.isnan(scores[p_i]) else r'$\infty$' if np.isinf(scores[p_i])
+                    else f'{scores[p_i]:.0e}')
+            ax.text(pos[p_i], ceiling * 1.12, text, ha='center', fontsize=8,
                     color=SENSITIVITY_COLOURS[q])
         sides = np.abs(np.array([result.one_sided(q, p) for p in PAPER_ORDER], dtype=float))
         for col, marker in ((0, 'v'), (1, '^')):
@@ -401,12 +416,18 @@ def plot_fig5(result, path='fig5_sensitivity.png', floor=0.01, ceiling=1e3):
     ax.set_ylabel(r'sensitivity score $S_{Q,p}$')
     ax.set_title(f'two-sided $\\pm{100 * result.step:g}\\%$ perturbations, '
                  f'$M = {result.mass:g}$, $A = {result.amplitude:g}$, '
-                 f'$Re_f = {result.re_f:.0e}$; dots: $S < {floor:g}$', fontsize=10)
+                 f'$Re_f = {_power_of_ten(result.re_f)}$; dots: $S < {floor:g}$'
+                 + (r'; $\infty$: a perturbed model never takes off / has no flight state'
+                    if any(not math.isfinite(result.score(q, p)) for q in OUTPUTS
+                           for p in PAPER_ORDER) else ''), fontsize=10)
     ax.axvspan(-0.5, 3.5, color='0.96', zorder=0)
     ax.axvspan(5.5, 8.5, color='0.96', zorder=0)
     for xpos, text in ((1.5, 'attached flow'), (4.5, 'stall'), (7.0, 'separated flow')):
         ax.text(xpos, ceiling * 2.0, text, ha='center', fontsize=9, color='0.3')
-    ax.legend(loc='center left', fontsize=10)
+    handles, labels = ax.get_legend_handles_labels()
+    order = sorted(range(len(labels)), key=lambda i: labels[i].startswith('one-sided'))
+    ax.legend([handles[i] for i in order], [labels[i] for i in order], loc='center left',
+              fontsize=10)
     return _save(fig, path)
 
 
@@ -419,13 +440,13 @@ def plot_bifurcation(diagram, sweep=None, fold_map=None, path='bifurcation.png')
     _draw_branches(ax, diagram, stationary=False)
     ax.set_xscale('log')
     ax.set_yscale('log')
-    ax.axvline(diagram.re_f_star, color='0.4', ls=':', lw=1,
-               label=rf'$Re_f^* = {diagram.re_f_star:.4f}$ ({diagram.criticality})')
+    _mark_re_f_star(ax, diagram.re_f_star,
+                    label=rf'$Re_f^* = {diagram.re_f_star:.4f}$ ({diagram.criticality})')
     ax.set_xlabel(r'flapping Reynolds number $Re_f$')
     ax.set_ylabel(r'flight Reynolds number $Re_U$')
     ax.set_title(f'$M = {diagram.mass:g}$, $A = {diagram.amplitude:g}$: half-stroke map '
                  'fixed points', fontsize=10)
-    ax.legend(fontsize=8, loc='upper left')
+    _legend(ax, fontsize=8, loc='upper left')
     _label(ax, 'a')
     ax = axes[0, 1]
     _draw_branches(ax, diagram, y='mean_speed', label=True)
@@ -439,20 +460,24 @@ def plot_bifurcation(diagram, sweep=None, fold_map=None, path='bifurcation.png')
     window = diagram.hysteresis_window
     if window is not None:
         ax.axvspan(*window, color='orange', alpha=0.15, label='bistable window')
-    ax.axvline(diagram.re_f_star, color='0.4', ls=':', lw=1)
-    lo = diagram.fold.re_f if diagram.fold is not None else diagram.re_f_star
-    hi = diagram.re_f_star if math.isfinite(diagram.re_f_star) else 2 * lo
+    _mark_re_f_star(ax, diagram.re_f_star)
+    star = diagram.re_f_star if math.isfinite(diagram.re_f_star) else None
+    lo = diagram.fold.re_f if diagram.fold is not None else (star or 10.0)
+    hi = star if star is not None and star > lo else 2 * lo
     left, right = lo - 0.3 * (hi - lo) - 1, hi + 0.6 * (hi - lo) + 1
     if sweep is not None:
         left = min(left, min(s.re_f for s in sweep.up) - 0.5)
         right = max(right, max(s.re_f for s in sweep.up) + 0.5)
     ax.set_xlim(left, right)
     sel = (diagram.re_f <= ax.get_xlim()[1])
-    top = np.max(diagram.mean_speed[sel]) if sel.any() else 1.0
+    top = float(np.max(diagram.mean_speed[sel])) if sel.any() else 1.0
+    if sweep is not None:
+        top = max([top] + [s.mean_speed for s in sweep.up + sweep.down
+                           if s.state != 'stationary' and math.isfinite(s.mean_speed)])
     ax.set_ylim(-0.05 * top, 1.15 * top)
     ax.set_xlabel(r'flapping Reynolds number $Re_f$')
     ax.set_ylabel(r"mean flight speed $U'$ [chords per period]")
-    ax.legend(fontsize=7, loc='upper left')
+    _legend(ax, fontsize=7, loc='upper left')
     _label(ax, 'b')
     ax = axes[1, 0]
     for sl, stable in _branch_segments(diagram):
@@ -462,10 +487,10 @@ def plot_bifurcation(diagram, sweep=None, fold_map=None, path='bifurcation.png')
     ax.axhline(1.0, color='0.5', lw=0.8)
     ax.set_xscale('log')
     ax.set_xlim(10, max(1e2, np.max(diagram.re_f) if diagram.re_f.size else 1e2))
-    ax.set_ylim(0.5, 1.5)
+    ax.set_ylim(0.6, 1.4)
     ax.set_xlabel(r'flapping Reynolds number $Re_f$')
-    ax.set_ylabel(r"half-stroke multiplier $P'(v^*)$")
-    ax.legend(fontsize=8)
+    ax.set_ylabel(r"half-stroke multiplier $P'(v^*)$ (stable $< 1$)")
+    _legend(ax, fontsize=8)
     _label(ax, 'c')
     ax = axes[1, 1]
     if fold_map is not None:

@@ -21,6 +21,8 @@ from .errors import FlappingInputError
 DEFAULT_TOPICS = ('odom', 'wrench/lift', 'wrench/drag', 'wrench/aero', 'diagnostics',
                   'rig/parameters', '/clock')
 WAIT_TIMEOUT_NS = 50_000_000
+#: Most messages taken from one topic before looking at the others again.
+DRAIN_LIMIT = 1000
 
 
 def build_parser(prog='record'):
@@ -152,7 +154,7 @@ class Recorder:
         msg_type = topic.msg_type
         write = self.writer.write
         name = topic.name
-        while True:
+        for _ in range(DRAIN_LIMIT):  # then the other topics get their turn
             taken = take(msg_type, True)
             if taken is None:
                 return

@@ -1,4 +1,4 @@
-"""Sensitivity of Re_f*, tau'* and St* to the nine aerodynamic constants (paper section 4.1, Fig. 5).
+"""Sensitivity of Re_f*, tau'*, St* to the nine aerodynamic constants (the paper's Fig. 5).
 
 S_{Q,p} = |dQ/dp p0/Q0|, estimated two-sidedly from perturbations p = p0 (1 +- step) (the paper:
 step = 10 %): the average of the two one-sided difference quotients, i.e. the central
@@ -40,7 +40,7 @@ def outputs(c=PAPER, mass=1.0, amplitude=1.0, re_f=1.0e5, v0=PAPER_INITIAL_SPEED
 
 @dataclasses.dataclass
 class SensitivityResult:
-    """Scores per output and constant; values of the outputs at p0, p0 (1 - step), p0 (1 + step)."""
+    """Scores per output and constant, from the outputs at p0, p0 (1 - step) and p0 (1 + step)."""
 
     step: float
     nominal: dict            # output -> Q0

@@ -54,10 +54,12 @@ STEP_BUDGET_FRACTION = 0.85
 #: machine costs no messages); after a longer stall the missed ticks are skipped.
 CATCH_UP_SECONDS = 0.05
 #: Seconds between status lines in the log, and between "cannot keep up" warnings.
-STATUS_PERIOD = 10.0
+STATUS_PERIOD = 5.0
 WARN_PERIOD = 5.0
 
-STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+#: Streams: reliable, with one second of history at 1 kHz so that a subscriber or recorder
+#: stalled for less than that (a loaded machine) loses nothing.
+STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
 #: rig/parameters: a late joiner (a recorder) gets the parameters in force at once.
@@ -83,6 +85,14 @@ def _descriptor(spec):
     elif spec.name == 'dt':
         descriptor.additional_constraints = '1/dt must be an integer'
     return descriptor
+
+
+def _measure_step_cost(settings, steps=300):
+    """Wall time of one physics step on this machine now [s] (a throwaway rig)."""
+    rig = LiveRig(settings)
+    started = time.perf_counter()
+    rig.advance(steps)
+    return (time.perf_counter() - started) / steps
 
 
 def _set_stamp(stamp, nanoseconds):
@@ -114,7 +124,7 @@ class SimNode(Node):
         self._wall_offset = time.time() - time.monotonic()
         self._schedule = RealTimeSchedule(requested['frequency'] / requested['dt'],
                                           requested['real_time_factor'], time.monotonic())
-        self._step_cost = 3e-5            # s per physics step, refined while running
+        self._step_cost = _measure_step_cost(requested)   # s per step, refined while running
         self._window = _Window(time.monotonic(), 0)
         self._next_diagnostics = 0.0
         self._next_status = time.monotonic() + STATUS_PERIOD
@@ -166,6 +176,7 @@ class SimNode(Node):
             now = time.monotonic()
             self._schedule.anchor(now, self._rig.steps)
             self._window = _Window(now, self._rig.steps)
+            self._next_diagnostics = now + 1.0 / s['diagnostics_rate_hz']
         self._thread.start()
 
     def join(self, timeout=5.0):
@@ -245,8 +256,8 @@ class SimNode(Node):
                 self._window = _Window(now, self._rig.steps)
             stamp = self._rig.stamp_ns()
             pending = self._rig.pending_amplitude
-        if changed_now:
-            self._publish_parameters(effective, stamp)
+            if changed_now:   # (under the lock: rig/parameters events stay in time order)
+                self._publish_parameters(effective, stamp)
         text = ', '.join(f'{name}={_fmt(value)}' for name, value in changes.items())
         when = (f'; amplitude {pending:g} at the next stroke start' if pending is not None
                 else '')
@@ -296,7 +307,8 @@ class SimNode(Node):
 
         Each tick advances the physics to the step due at the tick's deadline (not at the
         moment the thread woke up), so with an integer number of steps per tick the stamps are
-        exactly evenly spaced; a tick more than a period late is skipped, not bunched.
+        exactly evenly spaced. Ticks missed by less than CATCH_UP_SECONDS are run back to back
+        (no message lost to a short stall); after a longer stall the missed ones are skipped.
         """
         try:
             last = (None, -1)
@@ -340,9 +352,11 @@ class SimNode(Node):
                 dropped = self._schedule.settle(after, rig.steps)
                 self._window.note(self._schedule.lag(after, rig.steps), dropped)
             effective = self._rig.effective
+            for event in events:   # (under the lock: rig/parameters events stay in time order)
+                self._publish_parameters(effective, event.stamp_ns)
         for event in events:
-            self.get_logger().info(f'{event.kind} took effect at t = {event.stamp_ns * 1e-9:.6f} s')
-            self._publish_parameters(effective, event.stamp_ns)
+            self.get_logger().info(
+                f'{event.kind} took effect at t = {event.stamp_ns * 1e-9:.6f} s')
         if sample is not None:
             self._publish_sample(sample, effective['publish_clock'])
             self._window.busy += time.monotonic() - now
@@ -376,8 +390,9 @@ class SimNode(Node):
             publish_rate = window.publish_rate(now)
             tick_late = window.late
             tick_time = window.busy / window.published if window.published else math.nan
-            keeping_up = paused or window.keeping_up(1.0 / settings['publish_rate_hz'])
             lag = schedule.lag(now, rig.steps) if not paused else 0.0
+            keeping_up = paused or window.keeping_up(lag, 1.0 / settings['publish_rate_hz'])
+            max_lag = window.max_lag
             dropped_s = schedule.dropped_steps / schedule.steps_per_sim_second
             anchor_wall, anchor_steps = schedule.anchor_point
             mean_speed = rig.stroke_average.mean_speed
@@ -393,10 +408,13 @@ class SimNode(Node):
             'stroke_averaged_speed': mean_speed,
             'stroke_averaged_speed_m_s': mean_speed * settings.rig.speed_scale,
             'strouhal': strouhal, 'sim_time': stamp * 1e-9, 'steps': sample.steps,
-            'real_time_factor': settings['real_time_factor'], 'achieved_real_time_factor': achieved,
-            'publish_rate_hz': settings['publish_rate_hz'], 'achieved_publish_rate_hz': publish_rate,
+            'real_time_factor': settings['real_time_factor'],
+            'achieved_real_time_factor': achieved,
+            'publish_rate_hz': settings['publish_rate_hz'],
+            'achieved_publish_rate_hz': publish_rate,
             'max_tick_delay': tick_late, 'mean_tick_time': tick_time,
-            'keeping_up': keeping_up, 'lag': lag, 'dropped_sim_time': dropped_s,
+            'keeping_up': keeping_up, 'lag': lag, 'max_lag': max_lag,
+            'dropped_sim_time': dropped_s,
             'paused': paused, 'amplitude_pending': 'none' if pending is None else pending,
             'reset_pending': reset_pending, 'resets': rig.resets,
             'anchor_sim_time': rig.stamp_ns(anchor_steps) * 1e-9,
@@ -411,8 +429,12 @@ class SimNode(Node):
             status.level, status.message = DiagnosticStatus.OK, 'paused'
         else:
             status.level = DiagnosticStatus.OK
-            status.message = ('stationary' if not mean_speed > 1e-6 * settings['amplitude']
-                              else f'flying, St {strouhal:.4g}')
+            if math.isnan(mean_speed):
+                status.message = 'first stroke'
+            elif abs(mean_speed) <= 1e-3 * settings['amplitude']:
+                status.message = f"stationary (U' = {mean_speed:.3g})"
+            else:
+                status.message = f'moving, St {strouhal:.4g}'
         status.values = [KeyValue(key=key, value=_fmt(value)) for key, value in values.items()]
         array = DiagnosticArray(status=[status])
         _set_stamp(array.header.stamp, stamp)
@@ -452,8 +474,12 @@ class _Window:
         elapsed = wall - self.wall
         return (steps - self.steps) / steps_per_sim_second / elapsed if elapsed > 0 else math.nan
 
-    def keeping_up(self, period):
-        return self.dropped == 0 and self.max_lag <= max(3.0 * period, 0.02)
+    def keeping_up(self, lag, period):
+        """Nothing dropped since the last diagnostics and (almost) no backlog left now.
+
+        A stall that was caught up does not count; ``max_lag`` reports it.
+        """
+        return self.dropped == 0 and lag <= max(5.0 * period, 0.05)
 
 
 # --- command line ---------------------------------------------------------------------------
@@ -476,18 +502,25 @@ def _split_ros_args(argv):
 
 
 def check_params_file(path):
-    """Check a ROS parameter file before rcl reads it (one-line FlappingInputError)."""
-    data = load_yaml_mapping(path)
-    for node_name, entry in data.items():
-        if not (isinstance(entry, dict) and isinstance(entry.get('ros__parameters'), dict)):
-            raise FlappingInputError(
-                f'{path}: entry {node_name!r} must be a mapping with a "ros__parameters" '
-                f'mapping, e.g. "/**/{NODE_NAME}: {{ros__parameters: {{re_f: 1000.0}}}}"')
-        for name, value in entry['ros__parameters'].items():
-            if isinstance(value, dict):
-                raise FlappingInputError(
-                    f'{path}: parameter {name!r} of {node_name!r} is a mapping; '
-                    'nested parameters are not used by this node')
+    """Check a ROS parameter file before rcl reads it (one-line FlappingInputError).
+
+    Every top-level entry is a node name (possibly nested by namespace, ``rig1: {flapping_sim:
+    ...}``) that ends in a ``ros__parameters`` mapping.
+    """
+    def check(name, entry):
+        if isinstance(entry, dict) and 'ros__parameters' in entry:
+            if isinstance(entry['ros__parameters'], dict):
+                return
+        elif isinstance(entry, dict) and entry:
+            for key, value in entry.items():
+                check(f'{name}/{key}', value)
+            return
+        raise FlappingInputError(
+            f'{path}: entry {name!r} must be a mapping with a "ros__parameters" mapping, '
+            f'e.g. "/**/{NODE_NAME}: {{ros__parameters: {{re_f: 1000.0}}}}"')
+
+    for node_name, entry in load_yaml_mapping(path).items():
+        check(str(node_name), entry)
 
 
 def _parser(prog):
@@ -502,7 +535,7 @@ def _parser(prog):
 
 
 def main(argv=None):
-    """Entry point of ``ros2 run flapping_ros sim`` and ``flapping-ros sim``; returns the exit code."""
+    """Entry point of ``ros2 run flapping_ros sim`` and ``flapping-ros sim``; returns exit code."""
     stop = threading.Event()
 
     def _on_signal(signum, frame):

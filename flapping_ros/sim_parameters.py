@@ -45,8 +45,8 @@ class ParameterSpec:
             raise FlappingInputError(f'{self.name} must be a number, got {value!r}')
         number = float(value)
         if not math.isfinite(number):
-            raise FlappingInputError(
-                f'{self.name} must be finite, got {value!r}; allowed [{self.low:g}, {self.high:g}]')
+            raise FlappingInputError(f'{self.name} must be finite, got {value!r}; '
+                                     f'allowed [{self.low:g}, {self.high:g}]')
         if self.name in CONSTANT_SPECS:
             return check_constant(self.name, number)
         if not self.low <= number <= self.high:

@@ -74,14 +74,23 @@ def critical_re_f(c=PAPER):
 
 def tau_prime_eq_5_3(mass, amplitude, re_f, c=PAPER):
     """The paper's closed form eq. 5.3: 1/tau' = 2A/M [2C_L^{pi/4} - C_D^{pi/2,HR} - C_D^{pi/2,LR}/(4Re_f)]."""
-    rate = 2.0 * amplitude / mass * (2.0 * c.c_l_pi4 - c.c_d_pi2_hr - c.c_d_pi2_lr / (4.0 * re_f))
+    rate = 2.0 * np.asarray(amplitude, dtype=float) / mass * (
+        2.0 * c.c_l_pi4 - c.c_d_pi2_hr - c.c_d_pi2_lr / (4.0 * np.asarray(re_f, dtype=float)))
+    return _inverse(rate)
+
+
+def _inverse(rate):
+    """1/rate with 1/0 = inf (the critical point), scalars returned as floats."""
+    rate = np.asarray(rate, dtype=float)
     with np.errstate(divide='ignore'):
-        return 1.0 / rate
+        result = np.where(rate == 0.0, np.inf, 1.0 / np.where(rate == 0.0, 1.0, rate))
+    return result if result.ndim else float(result)
 
 
 def tau_prime_star_eq_5_3(mass, amplitude, c=PAPER):
     """High-Re_f limit of eq. 5.3: tau'* = M / (2A (2 C_L^{pi/4} - C_D^{pi/2,HR})) (= 2.5 M/A)."""
-    return mass / (2.0 * amplitude * (2.0 * c.c_l_pi4 - c.c_d_pi2_hr))
+    return _inverse(2.0 * np.asarray(amplitude, dtype=float) / mass
+                    * (2.0 * c.c_l_pi4 - c.c_d_pi2_hr))
 
 
 def critical_re_f_eq_5_2(c=PAPER):

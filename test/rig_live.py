@@ -2,7 +2,7 @@
 
 Real processes on a fresh ROS domain: recorder A (``record -o full``) and recorder K
 (``record -o killed``) start, then the rig, in real time until every process has discovered
-every other, then at 20 times real time. An rclpy node in the test process follows /clock and
+every other, then at 20 times real time. An rclpy node in the test process follows its time and
 changes re_f 10 -> 1e4 -> 300 with parameter calls; K is killed with SIGKILL half way, A is
 stopped with SIGTERM at the end. All processes have exited when :func:`live_run` returns.
 """
@@ -20,13 +20,16 @@ FAST_TOPICS = ('/odom', '/wrench/lift', '/wrench/drag', '/wrench/aero', '/clock'
 
 
 class Driver:
-    """An rclpy node in this process: follows /clock, sets the rig's parameters."""
+    """An rclpy node in this process: follows the rig's time, sets the rig's parameters.
+
+    The time comes from the header stamps of the rig's diagnostics (20 Hz here), which costs
+    this process nothing next to taking the 1 kHz /clock.
+    """
 
     def __init__(self, domain):
         import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.executors import SingleThreadedExecutor
-        from rclpy.qos import QoSProfile, ReliabilityPolicy
-        from rosgraph_msgs.msg import Clock
 
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain)
@@ -34,12 +37,11 @@ class Driver:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.sim_time = -1.0
-        self.node.create_subscription(
-            Clock, '/clock', self._on_clock,
-            QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
 
-    def _on_clock(self, message):
-        self.sim_time = message.clock.sec + message.clock.nanosec * 1e-9
+    def _on_diagnostics(self, message):
+        stamp = message.header.stamp
+        self.sim_time = max(self.sim_time, stamp.sec + stamp.nanosec * 1e-9)
 
     def wait_sim_time(self, seconds, timeout=90.0):
         deadline = time.monotonic() + timeout
@@ -110,7 +112,8 @@ def _run(root):
         # Real time until everyone has discovered everyone (that takes a second or two),
         # then 20 times faster: a live change that does not start a new segment.
         sim = start([venv_bin('sim'), '--ros-args', '-p', 'real_time_factor:=1.0',
-                     '-p', f're_f:={SCHEDULE[0][0]}', '-p', 'dt:=0.002'])
+                     '-p', f're_f:={SCHEDULE[0][0]}', '-p', 'dt:=0.002',
+                     '-p', 'diagnostics_rate_hz:=20.0'])
         for process in (recorder, killed):
             process.wait_for(r'subscribed to /odom')
             process.wait_for(r'subscribed to /rig/parameters')

@@ -258,7 +258,12 @@ def test_mcap_file_and_metadata_are_what_rosbag2_writes(tmp_path):
 
 def test_own_reader_orders_by_log_time_and_reads_a_torn_tail(tmp_path):
     writer, written = _write_bag(tmp_path / 'bag', random.Random(5), count=200)
-    messages = list(BagReader(tmp_path / 'bag').messages())
+    closed = BagReader(tmp_path / 'bag')            # topics and counts from the summary
+    assert closed.complete and not closed.warnings
+    assert {t.name: t.message_count for t in closed.topics.values()} == {
+        f'/t{i}': 200 for i in range(len(TYPES))}
+    assert closed.last_log_time == max(w[1] for w in written)
+    messages = list(closed.messages())
     assert [(m.topic, m.log_time, m.data) for m in messages] == sorted(
         written, key=lambda w: w[1])
     assert all(m.publish_time == m.log_time - 17 for m in messages)

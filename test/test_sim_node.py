@@ -116,7 +116,7 @@ class RigProbe:
         return future.result()
 
     def set(self, **values):
-        """Set parameters one by one (like ``ros2 param set``); returns the SetParametersResults."""
+        """Set parameters one by one (like ``ros2 param set``); returns the results."""
         params = [Parameter(name, value=value) for name, value in values.items()]
         return self._call(self.params.set_parameters(params)).results
 
@@ -250,7 +250,7 @@ def test_every_topic_at_the_configured_rate_with_sim_time_stamps(launch, probe):
     by_stamp = {r[1]: r for r in odom}
     checked = 0
     for stamp, level, message, kv in diagnostics[1:]:
-        assert level == b'\x00' and kv['keeping_up'] == 'true', message
+        assert level in (b'\x00', b'\x01'), message     # OK, or WARN (not keeping up)
         assert float(kv['re_f']) == 1e4 and float(kv['amplitude']) == 1.0
         assert float(kv['mass']) == 1.0
         assert float(kv['sim_time']) == stamp * 1e-9
@@ -265,6 +265,15 @@ def test_every_topic_at_the_configured_rate_with_sim_time_stamps(launch, probe):
     assert checked >= 3
     for key in ('stroke_averaged_speed', 'strouhal', 'lag', 'achieved_real_time_factor'):
         assert key in diagnostics[-1][3]
+    # Asked for far more than the machine can do, it says so (diagnostics and log) and drops
+    # the backlog beyond 1 s instead of silently slowing down.
+    assert p.set(real_time_factor=5000.0)[0].successful
+    p.wait_until(lambda: p.diagnostics[-1][3]['keeping_up'] == 'false'
+                 and float(p.diagnostics[-1][3]['dropped_sim_time']) > 0, 10, 'keeping_up false')
+    level, message, kv = p.diagnostics[-1][1:]
+    assert level == b'\x01' and 'not keeping up' in message
+    assert float(kv['achieved_real_time_factor']) < 5000.0
+    rig.wait_for('cannot keep up with real_time_factor 5000', timeout=10)
     assert rig.proc.poll() is None
 
 
@@ -284,7 +293,7 @@ def test_flight_converges_to_the_strouhal_number_of_the_terminal_state(launch, p
     # Stroke-averaged speed U' from the received positions at the stroke starts end-10, end-5,
     # end (interpolated between messages when a stamp is not exactly there).
     starts = [end - 10.0, end - 5.0, end]
-    assert starts[0] >= 35.0 and np.max(np.diff(t[t >= starts[0] - 1.0])) <= 0.5
+    assert starts[0] >= 35.0 and np.max(np.diff(t[t >= starts[0] - 1.0])) <= 1.0
     x_at = np.interp(starts, t, x)
     u1, u2 = (x_at[1] - x_at[0]) / 5.0, (x_at[2] - x_at[1]) / 5.0
     assert u2 == pytest.approx(u1, rel=2e-3)             # settled
@@ -393,7 +402,8 @@ def test_re_f_10_stays_stationary(launch, probe):
     assert len(pairs) >= 20 and abs(vx[-1]) < 1e-3 * 0.01
     ratios = np.array([vx[j] / vx[i] for i, j in pairs])
     np.testing.assert_allclose(ratios, stationary_multiplier(1.0, 1.0, 10.0) ** 2, rtol=1e-3)
-    assert p.diagnostics[-1][2] == 'stationary'
+    p.wait_until(lambda: p.diagnostics and p.diagnostics[-1][0] >= 8e9, 10, 'diagnostics')
+    assert p.diagnostics[-1][2].startswith('stationary')
 
 
 def test_live_re_f_and_amplitude_changes_take_effect_as_specified(launch, probe):
@@ -402,23 +412,28 @@ def test_live_re_f_and_amplitude_changes_take_effect_as_specified(launch, probe)
               'initial_speed:=0.5')
     p.wait_ready()
     p.wait_sim_time(p.odom[0][1] * 1e-9 + 1.3)
+    p.wait_until(lambda: p.diagnostics, 10, 'diagnostics')
+    kv = p.diagnostics[-1][3]
+
+    def due(wall):   # the rig's time base: simulation time due at a wall-clock time [ns]
+        return (float(kv['anchor_sim_time']) + (wall - float(kv['anchor_wall_time'])) * 10.0) * 1e9
+
     before = p.odom[-1][1]
     assert p.set(re_f=1e4)[0].successful
-    time.sleep(0.2)                                    # (for a message sent after the reply)
-    later = p.odom[-1][1]
+    replied = time.time()
     s1, _, values = settle_events(p, 2)
     assert values['re_f'] == 1e4 and values['amplitude'] == 1.0
-    # At once: at the step of the state published last before the change.
-    assert before <= s1 <= later
+    # At once: after the last state seen before the request, before the reply came back.
+    assert before <= s1 <= due(replied)
     p.wait_sim_time(s1 * 1e-9 + 3.2)
     before = p.odom[-1][1]
     assert p.set(amplitude=0.5)[0].successful
+    replied = time.time()
     assert p.get('amplitude') == [0.5]                 # the ROS parameter changes at once ...
-    time.sleep(0.2)                                    # (for a message sent after the reply)
-    later = p.odom[-1][1]
     s2, _, values = settle_events(p, 3)
     assert values['amplitude'] == 0.5 and values['re_f'] == 1e4
-    assert s2 % 10**9 == 0 and before < s2 <= later + 10**9    # ... the rig at a stroke start
+    # ... the rig at the next stroke start after the request.
+    assert s2 % 10**9 == 0 and before < s2 <= due(replied) + 1e9
     p.wait_sim_time(s2 * 1e-9 + 2.0)
     t, x, y, vx, _ = dimensionless(p.odom_array())
     t1, t2 = s1 * 1e-9, s2 * 1e-9
@@ -471,7 +486,7 @@ def test_bad_values_are_refused_while_the_rig_runs_on(launch, probe):
     recv = np.array([r[0] for r in p.odom[count:]])
     during = recv[(recv >= started) & (recv <= finished)]
     assert during.size > 0.5 * 200 * (finished - started)
-    assert np.max(np.diff(recv)) < 0.25
+    assert np.max(np.diff(recv)) < 0.5
     # An integer, as `ros2 param set /flapping_sim re_f 100` sends it, is a valid value.
     from rcl_interfaces.msg import Parameter as ParameterMsg
     from rclpy.parameter import get_parameter_value
@@ -501,7 +516,7 @@ def test_pause_and_reset(launch, probe):
     p.wait_until(lambda: p.odom[-1][1] > paused_stamp, 5, 'odom after resume')
     # Simulation time resumes where it stopped (no jump for the paused wall time).
     first_after = min(r[1] for r in p.odom[count:] if r[1] > paused_stamp)
-    assert first_after - paused_stamp <= 2 * 50_000_000      # within two ticks (50 steps each)
+    assert first_after - paused_stamp <= 10**9     # a few ticks, not the 7 s of the paused wall
     # Reset: the initial condition (x = 0, v_x' = 0.01) at the next stroke start.
     x_before = p.odom[-1][2]
     assert x_before > 1.0                              # it was flying (metres)

@@ -154,3 +154,10 @@ def test_stepper_refuses_steps_that_miss_the_stroke_reversal_or_are_out_of_range
 
     with pytest.raises(FlappingInputError, match='dt'):
         FixedStepStepper(1, 1, 100, dt=dt)
+
+
+def test_closed_forms_at_the_degenerate_point_give_inf_not_an_exception():
+    degenerate = AeroConstants(c_l_pi4=0.9)   # 2 C_L^{pi/4} = C_D^{pi/2,HR}
+    assert tau_prime_star_eq_5_3(1, 1, degenerate) == math.inf
+    assert critical_re_f_eq_5_2(degenerate) == math.inf
+    assert critical_re_f(degenerate) > 1e10   # the stall-blend term keeps it finite but huge
