@@ -12,11 +12,11 @@ QoS go into the bag. Chunks are compressed (zstd by default) and flushed to disk
 SIGINT or SIGTERM closes the bag properly; at the end a per-topic report is printed, with the
 messages lost on the way when the publisher's sequence numbers show gaps.
 """
-import signal
 import sys
 import time
 
 from .errors import FlappingInputError
+from .node_runtime import own_arguments, stop_on_signals
 
 DEFAULT_TOPICS = ('odom', 'wrench/lift', 'wrench/drag', 'wrench/aero', 'diagnostics',
                   'rig/parameters', '/clock')
@@ -249,17 +249,13 @@ def main(argv=None):
     argv = list(sys.argv[1:] if argv is None else argv)
     state = {'stop': False, 'recorder': None}
 
-    def on_signal(signum, frame):
+    def on_stop():
         state['stop'] = True
         if state['recorder'] is not None:
             state['recorder'].stop_requested = True
 
-    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
+    with stop_on_signals(on_stop):
         return _main(argv, state)
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
 
 
 def _first_line(error):
@@ -269,7 +265,6 @@ def _first_line(error):
 def _main(argv, state):
     import rclpy
     from rclpy.signals import SignalHandlerOptions
-    from rclpy.utilities import remove_ros_args
 
     from . import __version__
     from .bag_format import BagWriter, default_bag_name
@@ -277,13 +272,7 @@ def _main(argv, state):
 
     prog = 'record'
     try:
-        own = remove_ros_args(['record'] + argv)[1:]
-    except Exception as error:  # rcl's argument parser (RCLInvalidROSArgsError)
-        first = (str(error).strip().splitlines() or [type(error).__name__])[0].split(', at ')[0]
-        report_error(prog, f'bad ROS arguments ({first}); see "{prog} --help"')
-        return 2
-    args = build_parser(prog).parse_args(own)
-    try:
+        args = build_parser(prog).parse_args(own_arguments(prog, argv))
         _check(args)
     except FlappingInputError as error:
         report_error(prog, error)

@@ -7,11 +7,11 @@ any topic, so ``use_sim_time`` subscribers follow the rig's own time; ``--clock 
 the bag's time instead (as ``ros2 bag play --clock`` does) for bags without it.
 Works on bags whose recorder was killed (everything before the torn tail is replayed).
 """
-import signal
 import sys
 import time
 
 from .errors import FlappingInputError
+from .node_runtime import own_arguments, stop_on_signals
 
 CLOCK_TOPIC = '/clock'
 
@@ -149,36 +149,25 @@ def main(argv=None):
     argv = list(sys.argv[1:] if argv is None else argv)
     state = {'replayer': None, 'stop': False}
 
-    def on_signal(signum, frame):
+    def on_stop():
         state['stop'] = True
         if state['replayer'] is not None:
             state['replayer'].stop_requested = True
 
-    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
+    with stop_on_signals(on_stop):
         return _main(argv, state)
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
 
 
 def _main(argv, state):
     import rclpy
     from rclpy.signals import SignalHandlerOptions
-    from rclpy.utilities import remove_ros_args
 
     from .bag_format import BagReader
     from .cli import report_error
 
     prog = 'replay'
     try:
-        own = remove_ros_args(['replay'] + argv)[1:]
-    except Exception as error:  # rcl's argument parser (RCLInvalidROSArgsError)
-        first = (str(error).strip().splitlines() or [type(error).__name__])[0].split(', at ')[0]
-        report_error(prog, f'bad ROS arguments ({first}); see "{prog} --help"')
-        return 2
-    args = build_parser(prog).parse_args(own)
-    try:
+        args = build_parser(prog).parse_args(own_arguments(prog, argv))
         bag = BagReader(args.bag)
         topics = _check(args, bag)
     except FlappingInputError as error:

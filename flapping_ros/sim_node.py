@@ -19,7 +19,6 @@ lands between two physics steps.
 """
 import math
 import os
-import signal
 import sys
 import threading
 import time
@@ -43,6 +42,7 @@ from std_srvs.srv import SetBool, Trigger
 from .cli import OneLineArgumentParser, report_error
 from .constants import CONSTANT_SPECS, load_yaml_mapping
 from .errors import FlappingInputError
+from .node_runtime import stop_on_signals
 from .live_rig import LiveRig
 from .realtime import RealTimeSchedule
 from .sim_parameters import SIM_PARAMETERS, SimSettings
@@ -537,18 +537,8 @@ def _parser(prog):
 def main(argv=None):
     """Entry point of ``ros2 run flapping_ros sim`` and ``flapping-ros sim``; returns exit code."""
     stop = threading.Event()
-
-    def _on_signal(signum, frame):
-        stop.set()
-
-    previous = {}
-    if threading.current_thread() is threading.main_thread():
-        previous = {sig: signal.signal(sig, _on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
+    with stop_on_signals(stop.set):
         return _main(argv, stop)
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
 
 
 def _main(argv, stop):

@@ -1,0 +1,37 @@
+"""What every executable node of this package does the same way (no rclpy import here).
+
+* SIGINT and SIGTERM request a clean stop instead of raising (``ros2 run`` started from a
+  script does not forward signals to its child, so the node must handle both itself).
+* Its own options are separated from ``--ros-args ...`` as rcl does, with a one-line error
+  for ROS arguments that rcl refuses.
+"""
+import contextlib
+import signal
+import threading
+
+from .errors import FlappingInputError
+
+
+@contextlib.contextmanager
+def stop_on_signals(on_stop):
+    """Within the block, SIGINT and SIGTERM call ``on_stop()`` (main thread only)."""
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        previous = {sig: signal.signal(sig, lambda signum, frame: on_stop())
+                    for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def own_arguments(prog, argv):
+    """``argv`` without its ROS arguments (rcl's own parser); FlappingInputError if rcl refuses."""
+    from rclpy.utilities import remove_ros_args
+
+    try:
+        return remove_ros_args([prog] + list(argv))[1:]
+    except Exception as error:  # rcl's argument parser (RCLInvalidROSArgsError)
+        first = (str(error).strip().splitlines() or [type(error).__name__])[0].split(', at ')[0]
+        raise FlappingInputError(f'bad ROS arguments ({first}); see "{prog} --help"') from None
