@@ -32,8 +32,13 @@ sim: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q test
 
+# Every benchmark, one after the other (~8 min; run them on an otherwise idle machine).
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_terminal_state.py
+	$(BIN)/python benchmarks/bench_stepper.py
+	$(BIN)/python benchmarks/bench_parameter_maps.py
+	$(BIN)/python benchmarks/bench_sim.py
+	$(BIN)/python benchmarks/bench_record.py
 
 # The paper's figures, tables and the bifurcation analysis (PNG, CSV, JSON in out/paper).
 paper: $(STAMP)
