@@ -35,3 +35,19 @@ def own_arguments(prog, argv):
     except Exception as error:  # rcl's argument parser (RCLInvalidROSArgsError)
         first = (str(error).strip().splitlines() or [type(error).__name__])[0].split(', at ')[0]
         raise FlappingInputError(f'bad ROS arguments ({first}); see "{prog} --help"') from None
+
+
+def init_context(prog, argv):
+    """A fresh rclpy context initialised with ``argv``'s ROS arguments, without rclpy's own
+    signal handlers (see :func:`stop_on_signals`); FlappingInputError if rcl refuses them."""
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    context = rclpy.Context()
+    try:
+        rclpy.init(args=[prog, *argv], context=context,
+                   signal_handler_options=SignalHandlerOptions.NO)
+    except Exception as error:  # rcl's argument parser (RCLError, UnknownROSArgsError)
+        first = (str(error).strip().splitlines() or [type(error).__name__])[0].split(', at ')[0]
+        raise FlappingInputError(f'bad ROS arguments ({first}); see "{prog} --help"') from None
+    return context

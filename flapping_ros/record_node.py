@@ -16,7 +16,7 @@ import sys
 import time
 
 from .errors import FlappingInputError
-from .node_runtime import own_arguments, stop_on_signals
+from .node_runtime import init_context, own_arguments, stop_on_signals
 
 DEFAULT_TOPICS = ('odom', 'wrench/lift', 'wrench/drag', 'wrench/aero', 'diagnostics',
                   'rig/parameters', '/clock')
@@ -264,7 +264,6 @@ def _first_line(error):
 
 def _main(argv, state):
     import rclpy
-    from rclpy.signals import SignalHandlerOptions
 
     from . import __version__
     from .bag_format import BagWriter, default_bag_name
@@ -277,12 +276,10 @@ def _main(argv, state):
     except FlappingInputError as error:
         report_error(prog, error)
         return 2
-    context = rclpy.Context()
     try:
-        rclpy.init(args=['record'] + argv, context=context,
-                   signal_handler_options=SignalHandlerOptions.NO)
-    except Exception as error:  # rcl's argument parser (RCLError, UnknownROSArgsError)
-        report_error(prog, f'bad ROS arguments ({_first_line(error)}); see "{prog} --help"')
+        context = init_context(prog, argv)
+    except FlappingInputError as error:
+        report_error(prog, error)
         return 2
     node = writer = recorder = None
     try:

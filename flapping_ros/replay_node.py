@@ -11,7 +11,7 @@ import sys
 import time
 
 from .errors import FlappingInputError
-from .node_runtime import own_arguments, stop_on_signals
+from .node_runtime import init_context, own_arguments, stop_on_signals
 
 CLOCK_TOPIC = '/clock'
 
@@ -160,7 +160,6 @@ def main(argv=None):
 
 def _main(argv, state):
     import rclpy
-    from rclpy.signals import SignalHandlerOptions
 
     from .bag_format import BagReader
     from .cli import report_error
@@ -175,13 +174,10 @@ def _main(argv, state):
         return 2
     for warning in bag.warnings:
         print(f'{prog}: warning: {warning}', file=sys.stderr)
-    context = rclpy.Context()
     try:
-        rclpy.init(args=['replay'] + argv, context=context,
-                   signal_handler_options=SignalHandlerOptions.NO)
-    except Exception as error:  # rcl's argument parser (RCLError, UnknownROSArgsError)
-        first = (str(error).strip().splitlines() or [type(error).__name__])[0]
-        report_error(prog, f'bad ROS arguments ({first}); see "{prog} --help"')
+        context = init_context(prog, argv)
+    except FlappingInputError as error:
+        report_error(prog, error)
         return 2
     node = None
     try:

@@ -24,7 +24,6 @@ import threading
 import time
 import traceback
 
-import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
@@ -35,14 +34,13 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import SetBool, Trigger
 
 from .cli import OneLineArgumentParser, report_error
 from .constants import CONSTANT_SPECS, load_yaml_mapping
 from .errors import FlappingInputError
-from .node_runtime import stop_on_signals
+from .node_runtime import init_context, own_arguments, stop_on_signals
 from .live_rig import LiveRig
 from .realtime import RealTimeSchedule
 from .sim_parameters import SIM_PARAMETERS, SimSettings
@@ -546,22 +544,19 @@ def _main(argv, stop):
         prog, argv = os.path.basename(sys.argv[0]) or 'sim', sys.argv[1:]
     else:
         prog, argv = 'flapping-ros sim', list(argv)
-    own, params_files = _split_ros_args(argv)
+    try:
+        for path in _split_ros_args(argv)[1]:   # our clearer messages first, then rcl's parser
+            check_params_file(path)
+        own = own_arguments(prog, argv)
+    except FlappingInputError as error:
+        return _fail(prog, error)
     args = _parser(prog).parse_args(own)
     if not (math.isfinite(args.duration) and args.duration >= 0):
         return _fail(prog, f'--duration must be a finite number >= 0, got {args.duration!r}')
     try:
-        for path in params_files:
-            check_params_file(path)
+        context = init_context(prog, argv)
     except FlappingInputError as error:
         return _fail(prog, error)
-    context = rclpy.Context()
-    try:
-        rclpy.init(args=[prog, *argv], context=context,
-                   signal_handler_options=SignalHandlerOptions.NO)
-    except Exception as error:  # rcl's argument parser: RCLError / UnknownROSArgsError
-        first = (str(error).splitlines() or [type(error).__name__])[0]
-        return _fail(prog, f'bad ROS arguments ({first}); see "{prog} --help"')
     node = None
     try:
         try:
