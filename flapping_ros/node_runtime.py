@@ -51,3 +51,22 @@ def init_context(prog, argv):
         first = (str(error).strip().splitlines() or [type(error).__name__])[0].split(', at ')[0]
         raise FlappingInputError(f'bad ROS arguments ({first}); see "{prog} --help"') from None
     return context
+
+
+class StopRequest:
+    """A stop request (callable, for :func:`stop_on_signals`) passed on to the object doing
+    the work (its ``stop_requested`` flag) once that object exists; a signal that arrives
+    before then is not lost."""
+
+    def __init__(self):
+        self.requested = False
+        self._target = None
+
+    def __call__(self):
+        self.requested = True
+        if self._target is not None:
+            self._target.stop_requested = True
+
+    def attach(self, target):
+        self._target = target
+        target.stop_requested = self.requested

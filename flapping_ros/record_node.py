@@ -16,7 +16,7 @@ import sys
 import time
 
 from .errors import FlappingInputError
-from .node_runtime import init_context, own_arguments, stop_on_signals
+from .node_runtime import StopRequest, init_context, own_arguments, stop_on_signals
 
 DEFAULT_TOPICS = ('odom', 'wrench/lift', 'wrench/drag', 'wrench/aero', 'diagnostics',
                   'rig/parameters', '/clock')
@@ -247,22 +247,16 @@ class Recorder:
 def main(argv=None):
     """Entry point of ``record`` / ``flapping-ros record`` (takes ``--ros-args``)."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    state = {'stop': False, 'recorder': None}
-
-    def on_stop():
-        state['stop'] = True
-        if state['recorder'] is not None:
-            state['recorder'].stop_requested = True
-
-    with stop_on_signals(on_stop):
-        return _main(argv, state)
+    stop = StopRequest()
+    with stop_on_signals(stop):
+        return _main(argv, stop)
 
 
 def _first_line(error):
     return (str(error).strip().splitlines() or [type(error).__name__])[0]
 
 
-def _main(argv, state):
+def _main(argv, stop):
     import rclpy
 
     from . import __version__
@@ -294,8 +288,7 @@ def _main(argv, state):
         writer = BagWriter(args.output or default_bag_name(), compression=args.compression,
                            chunk_size=args.chunk_size, library=library)
         recorder = Recorder(node, writer, topics, args.all, args.flush_interval, args.duration)
-        state['recorder'] = recorder
-        recorder.stop_requested = state['stop']
+        stop.attach(recorder)
         node.get_logger().info(
             f'recording to {writer.directory} '
             f'({"all topics" if args.all else ", ".join(recorder.requested)})')

@@ -11,7 +11,7 @@ import sys
 import time
 
 from .errors import FlappingInputError
-from .node_runtime import init_context, own_arguments, stop_on_signals
+from .node_runtime import StopRequest, init_context, own_arguments, stop_on_signals
 
 CLOCK_TOPIC = '/clock'
 
@@ -147,18 +147,12 @@ class Replayer:
 def main(argv=None):
     """Entry point of ``replay`` / ``flapping-ros replay`` (takes ``--ros-args``)."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    state = {'replayer': None, 'stop': False}
-
-    def on_stop():
-        state['stop'] = True
-        if state['replayer'] is not None:
-            state['replayer'].stop_requested = True
-
-    with stop_on_signals(on_stop):
-        return _main(argv, state)
+    stop = StopRequest()
+    with stop_on_signals(stop):
+        return _main(argv, stop)
 
 
-def _main(argv, state):
+def _main(argv, stop):
     import rclpy
 
     from .bag_format import BagReader
@@ -184,8 +178,7 @@ def _main(argv, state):
         node = rclpy.create_node('flapping_replay', context=context,
                                  start_parameter_services=False)
         replayer = Replayer(node, bag, topics, args.rate, args.loop, args.clock)
-        state['replayer'] = replayer
-        replayer.stop_requested = state['stop']
+        stop.attach(replayer)
         count = sum(bag.topics[t].message_count for t in topics)
         node.get_logger().info(
             f'replaying {bag.mcap_path}: {count} messages on {len(topics)} topics at rate '
