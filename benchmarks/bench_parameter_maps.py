@@ -4,7 +4,7 @@ Fast (what ``flapping-ros paper`` does): St maps from the batched half-stroke re
 (``return_map.terminal_states_batch``) on every core, tau' from the exact Floquet multiplier,
 Re_f*(M, A) from its sign change. Baseline, in the same process, on a random sample of the same
 map points: ``integrate.run_until_settled`` (solve_ivp LSODA, rtol 1e-10, stroke after stroke
-until the stroke average changes by < 1e-8) for St, a line fitted to ln v_x' of a
+until the stroke average has converged to 1e-8) for St, a line fitted to ln v_x' of a
 ``reference_run`` for tau' (the paper's method), and a root search over such runs for Re_f*.
 The brute-force time is extrapolated to the whole map on the same number of cores.
 
@@ -66,7 +66,7 @@ def main(argv=None):
     for count, (i, j, k) in enumerate(picks, 1):
         m, a, r = maps.masses[i], maps.amplitudes[j], maps.re_f[k]
         t0 = time.perf_counter()
-        run = run_until_settled(m, a, r, tol=1e-8, max_strokes=20000)
+        run = run_until_settled(m, a, r, max_strokes=20000)
         window = min(12.0, 3 * abs(maps.tau_prime[i, j, k]))
         slope_paper = fitted_growth_rate(m, a, r, 0.01, window)
         t_brute += time.perf_counter() - t0

@@ -2,8 +2,8 @@
 
 Grid: M in {0.1, 1, 10} x A in {0.1, 1, 10} x Re_f in {30, 1e3, 1e5} (27 cases), all from the
 paper's v_x'(0) = 0.01. Baseline, in the same process: what a user would otherwise do,
-``solve_ivp`` (LSODA, rtol 1e-10, atol 1e-9 as in the paper) stroke after stroke until the
-stroke-averaged speed changes by < 1e-8 relative (integrate.run_until_settled). Accuracy of
+``solve_ivp`` (LSODA, rtol 1e-10 as in the paper) stroke after stroke until the stroke-averaged
+speed has converged to 1e-8 (integrate.run_until_settled, geometric extrapolation). Accuracy of
 both is measured against a third, independent value: the fixed point of the half-stroke map
 evaluated by ``solve_ivp`` (DOP853, rtol 1e-12) and solved with brentq.
 
@@ -53,7 +53,7 @@ def main(argv=None):
     brute, t_brute = [], 0.0
     for i, case in enumerate(cases, 1):
         start = time.perf_counter()
-        run = run_until_settled(*case, tol=1e-8, max_strokes=50000)
+        run = run_until_settled(*case, max_strokes=50000)
         t_brute += time.perf_counter() - start
         brute.append(run)
         print(f'\rbrute force {i}/{len(cases)}: M={case[0]:g} A={case[1]:g} Re_f={case[2]:g} '

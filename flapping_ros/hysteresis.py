@@ -9,28 +9,20 @@ from the top Re_f down. The two sweeps differ inside the hysteresis window; thei
 bracket the fold of the flight branch (lower edge) and Re_f* (upper edge), which
 :mod:`flapping_ros.bifurcation` locates exactly.
 
-Integration is scipy's ``solve_ivp`` (LSODA, the paper's RelTol 1e-10 and AbsTol 1e-9) of the
-core's eq. 2.3 (:func:`flapping_ros.dynamics.horizontal_acceleration`, float path), one chunk of
-whole strokes at a time (every chunk starts at phase t' = 0). A step has equilibrated when
-
-* flight: the stroke averages U'_k converge geometrically (ratio r in (0, 1)) and the
-  remaining change r |dU'| / (1 - r) is below ``rel_tol`` U'_k (or dU' is at round-off); or
-* stationary: the speed at a stroke start is below ``floor`` (default 1e-6 A) and falling.
-
-``max_strokes`` caps each step (reported as not settled). The down sweep's first step is
+Each step is :func:`flapping_ros.integrate.run_until_settled` (solve_ivp, LSODA, the paper's
+RelTol 1e-10, whole strokes at a time, until the stroke averages have converged geometrically
+or the speed is below the floor and falling); ``max_strokes`` caps each step (reported as
+unsettled). The down sweep's first step is
 started from v_x'(0) = 0.01 as well; above Re_f* every start reaches the same flight state,
 so the two sweeps are independent and run on two cores.
 """
 import dataclasses
-import math
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from .constants import PAPER
-from .dynamics import ScalarMath, horizontal_acceleration
 from .errors import FlappingInputError
-from .integrate import PAPER_INITIAL_SPEED, REFERENCE_ATOL, REFERENCE_RTOL
+from .integrate import PAPER_INITIAL_SPEED, run_until_settled
 from .progress import Progress, map_tasks_reporting
 from .rig import check_inputs
 
@@ -49,70 +41,13 @@ class SweepStep:
     strokes: int
 
 
-def hold(mass, amplitude, re_f, v0, c=PAPER, rel_tol=1e-6, floor=None, max_strokes=20000,
-         chunk=10, rtol=REFERENCE_RTOL, atol=None):
-    """Integrate at constant Re_f from v_x'(0) = v0 until equilibrated; returns a SweepStep.
-
-    ``atol`` defaults to min(1e-9, 1e-6 floor): the paper's AbsTol would be larger than the
-    resting speeds themselves and turn their growth or decay into integration noise.
-    """
-    mass, amplitude, re_f = check_inputs(mass, amplitude, re_f)
-    floor = 1e-6 * amplitude if floor is None else float(floor)
-    atol = min(REFERENCE_ATOL, 1e-6 * floor) if atol is None else float(atol)
-
-    def rhs(t, y):
-        return (y[1], horizontal_acceleration(t, y[1], mass, amplitude, re_f, c, ScalarMath))
-
-    state = [0.0, float(v0)]
-    averages = []
-    strokes, verdict = 0, 'unsettled'
-    while strokes < max_strokes:
-        n = min(chunk, max_strokes - strokes)
-        result = solve_ivp(rhs, (0.0, float(n)), state, method='LSODA', rtol=rtol, atol=atol,
-                           t_eval=np.arange(n + 1, dtype=float))
-        if not result.success:
-            raise RuntimeError(f'solve_ivp failed at Re_f = {re_f:g}: {result.message}')
-        averages.extend(np.diff(result.y[0]))
-        chunk_start = abs(state[1])
-        state = [0.0, float(result.y[1, -1])]
-        strokes += n
-        end = abs(state[1])
-        if end < 2.0 * floor and (end <= chunk_start or _growth_time(chunk_start, end, n)
-                                  > max_strokes):
-            verdict = 'stationary'  # decaying, or too slow to leave within the hold limit
-            break
-        if (len(averages) >= 3 and abs(averages[-1]) > 1e3 * floor
-                and _converged(averages[-3:], rel_tol)):
-            verdict = 'flight'
-            break
-    mean = float(averages[-1])
-    if verdict == 'stationary':
-        strouhal, re_u = math.inf, 0.0
-    else:
-        strouhal = 2.0 * amplitude / mean if mean > 0 else math.inf
-        re_u = re_f * mean / amplitude
-    return SweepStep(re_f, verdict, mean, strouhal, re_u, float(v0), state[1], strokes)
-
-
-def _growth_time(start, end, strokes):
-    """e-folding time [periods] of a speed growing from ``start`` to ``end`` in ``strokes``."""
-    if start <= 0.0 or end <= start:
-        return math.inf
-    return strokes / math.log(end / start)
-
-
-def _converged(last3, rel_tol):
-    u0, u1, u2 = last3
-    d1, d2 = u1 - u0, u2 - u1
-    scale = abs(u2)
-    if scale == 0.0:
-        return False
-    if abs(d2) <= 1e-11 * scale:
-        return True
-    if d1 == 0.0:
-        return False
-    ratio = d2 / d1
-    return 0.0 < ratio < 1.0 and abs(d2) * ratio / (1.0 - ratio) <= rel_tol * scale
+def hold(mass, amplitude, re_f, v0, c=PAPER, **options):
+    """Hold Re_f from v_x'(0) = v0 until equilibrated (:func:`integrate.run_until_settled`,
+    whose ``options`` are rel_tol, floor, max_strokes, chunk, rtol, atol); a SweepStep."""
+    run = run_until_settled(mass, amplitude, re_f, v0=v0, c=c, **options)
+    re_u = 0.0 if run.state == 'stationary' else re_f * run.mean_speed / amplitude
+    return SweepStep(float(re_f), run.state, run.mean_speed, run.strouhal, re_u, float(v0),
+                     run.final_speed, run.strokes)
 
 
 def _sweep(mass, amplitude, values, v0, c, options, report=None):
@@ -178,6 +113,7 @@ def stepwise_sweep(mass, amplitude, re_f_values, c=PAPER, v0=PAPER_INITIAL_SPEED
     """
     mass, amplitude, _ = check_inputs(mass, amplitude, 1.0)
     options = dict(options)
+    options.setdefault('rel_tol', 1e-6)   # a sweep classifies states; 1e-6 is plenty
     if options.get('floor') is None:
         options['floor'] = 1e-6 * amplitude
     values = np.unique(np.asarray(re_f_values, dtype=float))

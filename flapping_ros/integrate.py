@@ -3,7 +3,8 @@
 * :func:`reference_run` integrates with scipy's ``solve_ivp`` (stiff-capable, rtol 1e-10 and
   atol 1e-9 as in the paper's ode15s runs): the trusted trajectory.
 * :func:`run_until_settled` is the brute-force terminal state: integrate stroke after stroke
-  until the stroke-averaged speed stops changing (what one would do without the return map).
+  until the stroke-averaged speed has converged (what one would do without the return map);
+  the paper's stepwise sweeps (hysteresis.py) are made of such runs.
 * :class:`FixedStepStepper` advances one plate by fixed dimensionless steps with classical RK4;
   the live rig uses it, and :func:`rk4` is the same scheme for batches of plates.
 """
@@ -78,51 +79,85 @@ def reference_run(mass, amplitude, re_f, t_end, v0=PAPER_INITIAL_SPEED, x0=0.0, 
 class SettledRun:
     """Outcome of :func:`run_until_settled` (dimensionless)."""
 
+    state: str              # 'flight', 'stationary' or 'unsettled' (max_strokes reached)
     mean_speed: float       # U' = stroke-averaged v_x' over the last stroke
     strouhal: float         # St = 2 A / U' (inf if stationary)
     final_speed: float      # v_x' at the end (a stroke start)
     strokes: int            # strokes integrated
-    settled: bool           # the stroke average changed by < tol over the last strokes
+
+    @property
+    def settled(self):
+        return self.state != 'unsettled'
 
 
-def run_until_settled(mass, amplitude, re_f, v0=PAPER_INITIAL_SPEED, c=PAPER, tol=1e-7,
-                      max_strokes=3000, chunk=10, stationary_speed=1e-7, method='LSODA',
-                      rtol=REFERENCE_RTOL, atol=REFERENCE_ATOL):
-    """Brute-force terminal state: integrate whole strokes until the stroke-averaged speed settles.
+def run_until_settled(mass, amplitude, re_f, v0=PAPER_INITIAL_SPEED, c=PAPER, rel_tol=1e-8,
+                      floor=None, max_strokes=20000, chunk=10, method='LSODA',
+                      rtol=REFERENCE_RTOL, atol=None):
+    """Brute-force terminal state: integrate whole strokes with solve_ivp until settled.
 
-    Settled means the stroke-averaged speed U'_k = x'(k+1) - x'(k) changed by less than
-    ``tol * |U'|`` between consecutive strokes, twice in a row (flight), or |U'| fell below
-    ``stationary_speed`` times A while decreasing (the stationary state). Starts at phase
-    t' = 0 from v_x' = v0.
+    Starts at phase t' = 0 from v_x' = v0 and integrates ``chunk`` strokes at a time (float
+    path of eq. 2.3, LSODA, the paper's RelTol 1e-10). With U'_k = x'(k+1) - x'(k):
+
+    * flight: the last stroke averages converge geometrically (ratio r in (0, 1)) and the
+      change still to come, r |dU'| / (1 - r), is below ``rel_tol`` U' (or dU' is at
+      round-off). A plain "dU' < tol" test stops far from the orbit when r is near 1;
+    * stationary: |v_x'| at a stroke start is below 2 ``floor`` (default 1e-6 A) and falling,
+      or growing too slowly to leave within ``max_strokes``.
+
+    ``atol`` defaults to min(1e-9, 1e-6 floor): the paper's AbsTol 1e-9 can exceed the
+    speed of a plate near rest and turn its growth or decay into integration noise.
     """
     mass, amplitude, re_f = check_inputs(mass, amplitude, re_f)
-    state = np.array([0.0, float(v0)])
-    strokes, previous, quiet = 0, None, 0
+    floor = 1e-6 * amplitude if floor is None else float(floor)
+    atol = min(REFERENCE_ATOL, 1e-6 * floor) if atol is None else float(atol)
+
+    def rhs(t, y):
+        return (y[1], horizontal_acceleration(t, y[1], mass, amplitude, re_f, c, ScalarMath))
+
+    state, averages, strokes, verdict = [0.0, float(v0)], [], 0, 'unsettled'
     while strokes < max_strokes:
         n = min(chunk, max_strokes - strokes)
-        t_eval = np.arange(strokes, strokes + n + 1, dtype=float)
-        result = solve_ivp(equations_of_motion, (strokes, strokes + n), state, method=method,
-                           t_eval=t_eval, rtol=rtol, atol=atol,
-                           args=(mass, amplitude, re_f, c))
+        result = solve_ivp(rhs, (0.0, float(n)), state, method=method, rtol=rtol, atol=atol,
+                           t_eval=np.arange(n + 1, dtype=float))
         if not result.success:
-            raise RuntimeError(f'solve_ivp failed: {result.message}')
-        averages = np.diff(result.y[0])
-        state = result.y[:, -1].copy()
+            raise RuntimeError(f'solve_ivp failed at Re_f = {re_f:g}: {result.message}')
+        averages.extend(np.diff(result.y[0]))
+        start = abs(state[1])
+        state = [0.0, float(result.y[1, -1])]
         strokes += n
-        for average in averages:
-            if previous is not None and abs(average - previous) < tol * abs(average):
-                quiet += 1
-            else:
-                quiet = 0
-            if (previous is not None and abs(average) < stationary_speed * amplitude
-                    and abs(average) < abs(previous)):
-                return SettledRun(0.0, math.inf, float(state[1]), strokes, True)
-            previous = average
-        if quiet >= 2:
+        end = abs(state[1])
+        if end < 2.0 * floor and (end <= start or _growth_time(start, end, n) > max_strokes):
+            verdict = 'stationary'
+            break
+        if len(averages) >= 3 and abs(averages[-1]) > 1e3 * floor and _converged(
+                averages[-3:], rel_tol):
+            verdict = 'flight'
             break
     mean = float(averages[-1])
-    strouhal = 2.0 * amplitude / mean if mean > 0 else math.inf
-    return SettledRun(mean, strouhal, float(state[1]), strokes, quiet >= 2)
+    strouhal = math.inf if verdict == 'stationary' or mean <= 0 else 2.0 * amplitude / mean
+    return SettledRun(verdict, mean, strouhal, state[1], strokes)
+
+
+def _growth_time(start, end, strokes):
+    """e-folding time [periods] of a speed growing from ``start`` to ``end`` in ``strokes``."""
+    if start <= 0.0 or end <= start:
+        return math.inf
+    return strokes / math.log(end / start)
+
+
+def _converged(last3, rel_tol):
+    """Three successive stroke averages: geometric convergence with < rel_tol still to come."""
+    u0, u1, u2 = last3
+    d1, d2 = u1 - u0, u2 - u1
+    scale = abs(u2)
+    if scale == 0.0:
+        return False
+    if abs(d2) <= 1e-11 * scale:
+        return True
+    if d1 == 0.0:
+        return False
+    ratio = d2 / d1
+    return 0.0 < ratio < 1.0 and abs(d2) * ratio / (1.0 - ratio) <= rel_tol * scale
 
 
 def check_step(dt):

@@ -33,7 +33,7 @@ def fitted_tau_prime(mass, amplitude, re_f, c=AeroConstants(), half_strokes=8, v
 @pytest.mark.parametrize('case', [(1, 1, 1e4), (0.1, 10, 1e5), (10, 10, 1e3), (0.1, 0.1, 300),
                                   (1, 1, 40), (10, 3, 3e4), (0.3, 3, 100)])
 def test_terminal_strouhal_matches_long_brute_force_runs(case):
-    brute = run_until_settled(*case, tol=1e-8)
+    brute = run_until_settled(*case)
     assert brute.settled
     fast = terminal_state(*case)
     assert fast.strouhal == pytest.approx(brute.strouhal, rel=2e-6)
@@ -64,8 +64,8 @@ def test_bistable_window_has_an_unstable_and_a_stable_branch_and_brute_force_agr
     slow, fast = flight_branches(*case)
     assert not slow.stable and fast.stable
     # Started just below the unstable branch the plate stops, just above it it takes off.
-    below = run_until_settled(*case, v0=0.97 * slow.speed_at_stroke_start, tol=1e-8)
-    above = run_until_settled(*case, v0=1.03 * slow.speed_at_stroke_start, tol=1e-8)
+    below = run_until_settled(*case, v0=0.97 * slow.speed_at_stroke_start)
+    above = run_until_settled(*case, v0=1.03 * slow.speed_at_stroke_start)
     assert below.strouhal == math.inf
     assert above.strouhal == pytest.approx(fast.strouhal, rel=1e-5)
     # From the paper's v0 = 0.01 the stationary state (stable here) is reached.
