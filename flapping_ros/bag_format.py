@@ -22,11 +22,13 @@ import heapq
 import os
 import re
 import struct
+import typing
 import zlib
 from pathlib import Path
 
 import yaml
 
+from .bag_health import BagHealth, DamagedRange, health_lines
 from .errors import FlappingInputError
 
 PROFILE = 'ros2'
@@ -43,7 +45,13 @@ INFINITE_DURATION = {'sec': 9223372036, 'nsec': 854775807}
 
 _MAGIC = b'\x89MCAP0\r\n'
 _OP_HEADER, _OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK = 1, 2, 3, 4, 5, 6
+_OP_MESSAGE_INDEX, _OP_CHUNK_INDEX = 0x07, 0x08
 _OP_STATISTICS, _OP_METADATA, _OP_DATA_END = 0x0B, 0x0C, 0x0F
+#: Opcodes the MCAP specification defines (0x01 header ... 0x10 metadata index).
+_KNOWN_OPCODES = frozenset(range(0x01, 0x11))
+_COMPRESSIONS = (b'', b'zstd', b'lz4')
+#: Larger uncompressed chunk sizes [bytes] are taken as a damaged field.
+_MAX_CHUNK = 1 << 32
 _PRIMITIVES = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16',
                'uint16', 'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring'}
 # Field types of a .msg ("foo_msgs/Bar" in "foo_msgs/Bar[] bar"), as rosbag2 matches them.
@@ -343,13 +351,30 @@ def write_metadata_yaml(directory, metadata):
 # --- reading --------------------------------------------------------------------------------
 @dataclasses.dataclass(frozen=True)
 class RawMessage:
-    """One recorded message: topic, log (reception) and publish time [ns], CDR bytes."""
+    """One recorded message: topic, log (reception) and publish time [ns], CDR bytes.
+
+    ``channel_id`` is the MCAP channel it was stored on, ``publisher_gid`` that channel's
+    ``publisher_gid`` metadata (lower-case hex) when the recorder stored one.
+    """
 
     topic: str
     log_time: int
     publish_time: int
     sequence: int
     data: bytes
+    channel_id: int = 0
+    publisher_gid: typing.Optional[str] = None
+
+
+@dataclasses.dataclass(frozen=True)
+class ChannelRecord:
+    """An MCAP channel as stored: id, topic, message encoding, schema id, metadata."""
+
+    id: int
+    topic: str
+    message_encoding: str
+    schema_id: int
+    metadata: dict
 
 
 def _read_string(buffer, offset):
@@ -372,7 +397,7 @@ def _read_map(buffer, offset):
 
 def _decompress(compression, data, size):
     if compression == '':
-        return data
+        return bytes(data)
     if compression == 'zstd':
         import zstandard
         return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
@@ -382,13 +407,87 @@ def _decompress(compression, data, size):
     raise ValueError(f'unsupported chunk compression {compression!r}')
 
 
-class BagReader:
-    """Read a bag directory, or one ``.mcap`` file, record by record.
+def _open_chunk(body):
+    """Decompress and check one chunk record body: ``(data, None)`` or ``(None, reason)``."""
+    try:
+        (_, _, size, crc) = struct.unpack_from('<QQQI', body, 0)
+        compression, position = _read_string(body, 28)
+        (length,) = struct.unpack_from('<Q', body, position)
+    except (struct.error, UnicodeDecodeError):
+        return None, 'chunk header unreadable'
+    if position + 8 + length != len(body):
+        return None, 'chunk records length disagrees with the record length'
+    if size > _MAX_CHUNK:
+        return None, f'absurd uncompressed chunk size {size}'
+    try:
+        data = _decompress(compression, body[position + 8:], size)
+    except Exception as error:  # noqa: BLE001 - any decoding failure means a damaged chunk
+        return None, f'{compression or "chunk"} decompression failed ({type(error).__name__})'
+    if len(data) != size:
+        return None, f'decompressed to {len(data)} bytes, chunk says {size}'
+    if crc:
+        if zlib.crc32(data) != crc:
+            return None, 'chunk CRC mismatch'
+        return data, None
+    position = 0                  # no CRC: at least every record must fit
+    while position + 9 <= size:
+        (length,) = struct.unpack_from('<Q', data, position + 1)
+        position += 9 + length
+    if position != size:
+        return None, 'a record overruns the chunk'
+    return data, None
 
-    Opening checks the input and lists the topics (scanning the file once if it has no summary,
-    e.g. after the recorder was killed). Every problem is a one-line FlappingInputError that
-    says which problem and what to do; a torn tail is not an error: ``complete`` is False and
-    ``warnings`` says how much was recovered.
+
+def _inner_records(data):
+    """The records of a checked chunk: yields (opcode, record bytes view)."""
+    view = memoryview(data)
+    position, end = 0, len(data)
+    unpack = struct.unpack_from
+    while position + 9 <= end:
+        opcode, length = unpack('<BQ', data, position)
+        start = position + 9
+        position = start + length
+        yield opcode, view[start:position]
+
+
+class _Damage:
+    """A damaged range being read past: grows until an intact record other than an index."""
+
+    def __init__(self, start, end, reason, expected_channels=None, log_times=None):
+        self.start, self.end, self.reasons = start, end, [reason]
+        self.log_times = log_times
+        self.counts = {}
+        self.indexes_seen = False
+        self.unknown = False
+        self.expected_channels = expected_channels
+
+    def extend(self, end, reason):
+        if self.indexes_seen:      # an index record of this range may itself be lost
+            self.unknown = True
+        self.end = end
+        if reason not in self.reasons:
+            self.reasons.append(reason)
+
+    def close(self):
+        lost = None
+        if self.indexes_seen and not self.unknown and (
+                self.expected_channels is None or set(self.counts) == self.expected_channels):
+            lost = sum(self.counts.values())
+        return DamagedRange(self.start, self.end, lost, '; '.join(self.reasons),
+                            self.log_times)
+
+
+class BagReader:
+    """Read a bag directory, or one ``.mcap`` file, record by record, salvaging damage.
+
+    Opening checks the input, lists the topics and checks every chunk (from the summary of a
+    closed file, or by reading the file once if it has no summary, e.g. after the recorder was
+    killed). A chunk with a bad CRC, that does not decompress, or a record with an absurd
+    length is skipped: the reader resynchronises on the next valid record (at the offset the
+    summary's chunk index gives, or the next plausible record start) and goes on. What it
+    found is in :attr:`health` (:class:`~flapping_ros.bag_health.BagHealth`), one line per
+    problem in ``warnings``. Every problem that leaves nothing to read is a one-line
+    FlappingInputError that says which problem and what to do.
     """
 
     def __init__(self, path):
@@ -409,8 +508,14 @@ class BagReader:
         self.complete = False
         self.torn_at = None
         self.topics = {}
-        self._schemas = {}
-        self._channels = {}
+        self.schemas = {}           # id -> (name, encoding, text)
+        self.channels = {}          # id -> ChannelRecord
+        self._channels = {}         # id -> TopicInfo
+        self._chunk_index = {}      # chunk offset -> (record length, channel ids indexed)
+        self._summary_ok = False
+        self.health = BagHealth(size=self.size)
+        self.first_log_time = 0
+        self.last_log_time = 0
         self._scan_topics()
 
     # -- locating and checking the input --
@@ -424,6 +529,8 @@ class BagReader:
             if path.name == METADATA_FILE:
                 return self._locate_in(path.parent)
             return path
+        if not path.is_dir():
+            raise FlappingInputError(f'{path}: not a file or directory; give a bag directory')
         return self._locate_in(path)
 
     def _locate_in(self, directory):
@@ -460,67 +567,180 @@ class BagReader:
         return candidates[0]
 
     # -- record level --
-    def _records(self):
-        """Yield (offset, opcode, body) of every complete top-level record; stops at a tear."""
+    def _check_magic(self, stream):
         where = self.mcap_path
         if self.size == 0:
             raise FlappingInputError(
                 f'{where}: empty file (0 bytes); the recorder wrote nothing, record again')
-        with open(where, 'rb') as stream:
-            magic = stream.read(8)
-            if magic != _MAGIC:
-                if len(magic) < 8 and _MAGIC.startswith(magic):
-                    raise FlappingInputError(
-                        f'{where}: truncated to {self.size} bytes before the MCAP header; '
-                        'nothing was recorded, record again')
+        magic = stream.read(8)
+        if magic != _MAGIC:
+            if len(magic) < 8 and _MAGIC.startswith(magic):
                 raise FlappingInputError(
-                    f'{where}: not an MCAP file (bad magic bytes); give a bag written by '
-                    '`flapping-ros record` or `ros2 bag record -s mcap`')
+                    f'{where}: truncated to {self.size} bytes before the MCAP header; '
+                    'nothing was recorded, record again')
+            raise FlappingInputError(
+                f'{where}: not an MCAP file (bad magic bytes); give a bag written by '
+                '`flapping-ros record` or `ros2 bag record -s mcap`')
+
+    def _plausible(self, stream, offset):
+        """True if a record that looks valid starts at ``offset`` (used to resynchronise)."""
+        if offset == self.size:
+            return True
+        stream.seek(offset)
+        head = stream.read(9 + 48)
+        if len(head) < 9:
+            return False
+        opcode, length = struct.unpack_from('<BQ', head, 0)
+        end = offset + 9 + length
+        if end > self.size:
+            return False
+        if opcode == _OP_CHUNK:
+            if length < 40 or len(head) < 9 + 40:
+                return False
+            start, stop, size, _, name_length = struct.unpack_from('<QQQII', head, 9)
+            if start > stop or size > _MAX_CHUNK or name_length > 8 or \
+                    len(head) < 9 + 40 + name_length:
+                return False
+            name = head[9 + 32:9 + 32 + name_length]
+            if name not in _COMPRESSIONS:
+                return False
+            (records,) = struct.unpack_from('<Q', head, 9 + 32 + name_length)
+            if 40 + name_length + records != length:
+                return False
+        elif opcode == _OP_MESSAGE_INDEX:
+            if length < 6 or len(head) < 15:
+                return False
+            (array,) = struct.unpack_from('<I', head, 11)
+            if array != length - 6 or array % 16:
+                return False
+        elif opcode == _OP_DATA_END:
+            if length != 4:
+                return False
+            return True
+        else:
+            return False
+        if end == self.size:
+            return True
+        stream.seek(end)       # the record after it must at least look like a record
+        after = stream.read(9)
+        if len(after) < 9:
+            return False
+        opcode, length = struct.unpack('<BQ', after)
+        return opcode in _KNOWN_OPCODES and end + 9 + length <= self.size
+
+    def _resync(self, stream, offset):
+        """Offset of the next plausible record after ``offset``, or None (nothing follows)."""
+        for start in sorted(s for s in self._chunk_index if s > offset):
+            if self._plausible(stream, start):
+                return start
+        position = offset + 1
+        block = 1 << 20
+        while position < self.size:
+            stream.seek(position)
+            data = stream.read(block + 8)
+            if not data:
+                break
+            candidates = []
+            for byte in (b'\x06', b'\x07', b'\x0f'):
+                found = data.find(byte)
+                while 0 <= found < block:
+                    candidates.append(found)
+                    found = data.find(byte, found + 1)
+            for found in sorted(candidates):
+                if self._plausible(stream, position + found):
+                    return position + found
+            position += block
+        return None
+
+    def _walk(self, found=None):
+        """Yield (offset, opcode, body, chunk data) of every intact top-level record.
+
+        A chunk's data is its decompressed, checked content (None for other records). Damaged
+        ranges are skipped (and appended to ``found`` if given). Message index records are
+        not yielded: they count the messages of a damaged chunk before them. Sets
+        ``torn_at`` and ``complete``; stops after the footer, or at the data end of a file
+        whose summary was read.
+        """
+        size = self.size
+        damage = None
+        with open(self.mcap_path, 'rb') as stream:
+            self._check_magic(stream)
             offset = 8
+            seek = False
             while True:
+                if seek:
+                    stream.seek(offset)
+                    seek = False
                 head = stream.read(9)
                 if len(head) < 9:
                     self.torn_at = offset
-                    return
+                    if head and found is not None:
+                        self.health.truncated_at = offset
+                    break
                 opcode, length = struct.unpack('<BQ', head)
-                if offset + 9 + length > self.size:
-                    self.torn_at = offset
+                end = offset + 9 + length
+                problem = data = None
+                if opcode not in _KNOWN_OPCODES:
+                    problem = f'unknown record opcode 0x{opcode:02x}'
+                elif end > size:
+                    problem = f'record length {length} runs past the end of the file'
+                if problem is None:
+                    body = stream.read(length)
+                    if opcode == _OP_CHUNK:
+                        data, problem = _open_chunk(body)
+                if problem is not None:
+                    indexed = self._chunk_index.get(offset)
+                    if indexed is not None and self._plausible(stream, offset + indexed[0]):
+                        after = offset + indexed[0]
+                    elif end <= size and self._plausible(stream, end):
+                        after = end
+                    else:
+                        after = self._resync(stream, offset)
+                    seek = True
+                    if after is None:
+                        if damage is not None and found is not None:
+                            found.append(damage.close())
+                        damage = None
+                        self.torn_at = offset
+                        if found is not None:
+                            self.health.truncated_at = offset
+                        break
+                    if damage is not None and damage.end == offset:
+                        damage.extend(after, problem)
+                    else:
+                        if damage is not None and found is not None:
+                            found.append(damage.close())
+                        times = None
+                        if indexed is not None:
+                            times = indexed[2]
+                        elif opcode == _OP_CHUNK and end <= size and length >= 16:
+                            times = struct.unpack_from('<QQ', body, 0)
+                        damage = _Damage(offset, after, problem,
+                                         None if indexed is None else indexed[1], times)
+                    offset = after
+                    continue
+                offset = end
+                if opcode == _OP_MESSAGE_INDEX:
+                    if damage is not None and damage.end == offset - 9 - length:
+                        (channel_id, array) = struct.unpack_from('<HI', body, 0)
+                        damage.counts[channel_id] = damage.counts.get(channel_id, 0) + array // 16
+                        damage.indexes_seen = True
+                        damage.end = offset
+                    continue
+                if damage is not None:
+                    if found is not None:
+                        found.append(damage.close())
+                    damage = None
+                yield offset - 9 - length, opcode, body, data
+                if opcode == _OP_DATA_END and self._summary_ok:
                     return
-                body = stream.read(length)
-                yield offset, opcode, body
-                offset += 9 + length
                 if opcode == _OP_FOOTER:
                     self.complete = stream.read(8) == _MAGIC
                     if not self.complete:
                         self.torn_at = offset
                     return
-
-    def _inner_records(self, offset, body):
-        """Decompress a chunk body; yields (opcode, record bytes view)."""
-        try:
-            (_, _, size, crc) = struct.unpack_from('<QQQI', body, 0)
-            compression, position = _read_string(body, 28)
-            (length,) = struct.unpack_from('<Q', body, position)
-            data = _decompress(compression, body[position + 8:position + 8 + length], size)
-        except Exception as error:  # noqa: BLE001 - any decoding failure means a damaged chunk
-            raise FlappingInputError(
-                f'{self.mcap_path}: corrupt chunk at byte {offset} ({type(error).__name__}: '
-                f'{error}); the file is damaged, record again') from None
-        if crc and zlib.crc32(data) != crc:
-            raise FlappingInputError(
-                f'{self.mcap_path}: corrupt chunk at byte {offset} (CRC mismatch); the file '
-                'is damaged, record again')
-        view = memoryview(data)
-        position, end = 0, len(data)
-        while position + 9 <= end:
-            opcode, length = struct.unpack_from('<BQ', data, position)
-            start = position + 9
-            position = start + length
-            if position > end:
-                raise FlappingInputError(
-                    f'{self.mcap_path}: corrupt chunk at byte {offset} (record overruns the '
-                    'chunk); the file is damaged, record again')
-            yield opcode, view[start:position]
+        if damage is not None and found is not None:
+            found.append(damage.close())
 
     def _handle_definition(self, opcode, body):
         if opcode == _OP_SCHEMA:
@@ -529,7 +749,7 @@ class BagReader:
             encoding, position = _read_string(body, position)
             (length,) = struct.unpack_from('<I', body, position)
             text = bytes(body[position + 4:position + 4 + length]).decode('utf-8', 'replace')
-            self._schemas[schema_id] = (name, encoding, text)
+            self.schemas.setdefault(schema_id, (name, encoding, text))
         elif opcode == _OP_CHANNEL:
             (channel_id, schema_id) = struct.unpack_from('<HH', body, 0)
             topic, position = _read_string(body, 4)
@@ -537,7 +757,9 @@ class BagReader:
             metadata, _ = _read_map(body, position)
             if channel_id in self._channels:
                 return
-            name, schema_encoding, text = self._schemas.get(schema_id, ('', '', ''))
+            self.channels[channel_id] = ChannelRecord(channel_id, topic, encoding, schema_id,
+                                                      metadata)
+            name, schema_encoding, text = self.schemas.get(schema_id, ('', '', ''))
             info = self.topics.get(topic)
             if info is None:
                 info = TopicInfo(
@@ -549,14 +771,14 @@ class BagReader:
                 self.topics[topic] = info
             self._channels[channel_id] = info
 
-    def _all_records(self):
+    def _all_records(self, found=None):
         """Yield (opcode, body, chunk start time) of the records, chunks opened.
 
         Each chunk is announced by ``(_OP_CHUNK, None, its earliest log time)`` before the
         records inside it; records outside chunks have chunk start time None.
         """
         in_summary = False
-        for offset, opcode, body in self._records():
+        for _, opcode, body, data in self._walk(found):
             if in_summary:
                 # The summary repeats schemas and channels (also those without messages).
                 if opcode in (_OP_SCHEMA, _OP_CHANNEL):
@@ -565,14 +787,14 @@ class BagReader:
             if opcode == _OP_CHUNK:
                 (start_time,) = struct.unpack_from('<Q', body, 0)
                 yield _OP_CHUNK, None, start_time
-                for inner, record in self._inner_records(offset, body):
+                for inner, record in _inner_records(data):
                     yield inner, record, start_time
             elif opcode == _OP_HEADER:
                 self.profile, position = _read_string(body, 0)
                 self.library, _ = _read_string(body, position)
             elif opcode == _OP_DATA_END:
                 in_summary = True
-            elif not in_summary:
+            else:
                 yield opcode, body, None
 
     def _read_summary(self):
@@ -596,43 +818,76 @@ class BagReader:
                 return None
             stream.seek(summary_start)
             summary = stream.read(self.size - 37 - summary_start)
-        self.profile, position = _read_string(body, 0)
-        self.library, _ = _read_string(body, position)
-        counts, last_log, position = None, 0, 0
-        while position + 9 <= len(summary):
-            opcode, length = struct.unpack_from('<BQ', summary, position)
-            record = memoryview(summary)[position + 9:position + 9 + length]
-            position += 9 + length
-            if opcode in (_OP_SCHEMA, _OP_CHANNEL):
-                self._handle_definition(opcode, record)
-            elif opcode == _OP_STATISTICS:
-                (last_log,) = struct.unpack_from('<Q', record, 34)
-                (size,) = struct.unpack_from('<I', record, 42)
-                counts = dict(struct.iter_unpack('<HQ', bytes(record[46:46 + size])))
-        if counts is None or position != len(summary):
+        try:
+            self.profile, position = _read_string(body, 0)
+            self.library, _ = _read_string(body, position)
+            statistics, position = None, 0
+            while position + 9 <= len(summary):
+                opcode, length = struct.unpack_from('<BQ', summary, position)
+                record = memoryview(summary)[position + 9:position + 9 + length]
+                position += 9 + length
+                if opcode in (_OP_SCHEMA, _OP_CHANNEL):
+                    self._handle_definition(opcode, record)
+                elif opcode == _OP_STATISTICS:
+                    (first_log, last_log) = struct.unpack_from('<QQ', record, 26)
+                    (size,) = struct.unpack_from('<I', record, 42)
+                    statistics = (dict(struct.iter_unpack('<HQ', bytes(record[46:46 + size]))),
+                                  first_log, last_log)
+                elif opcode == _OP_CHUNK_INDEX:
+                    (first, last, start, length) = struct.unpack_from('<QQQQ', record, 0)
+                    (size,) = struct.unpack_from('<I', record, 32)
+                    channels = {c for c, _ in struct.iter_unpack(
+                        '<HQ', bytes(record[36:36 + size]))}
+                    self._chunk_index[start] = (length, channels, (first, last))
+            usable = statistics is not None and position == len(summary)
+        except (struct.error, UnicodeDecodeError):
+            usable = False
+        if not usable:
             self.profile = None
-            self._schemas.clear()
+            self.schemas.clear()
+            self.channels.clear()
             self._channels.clear()
             self.topics.clear()
+            self._chunk_index.clear()
             return None
-        self.complete = True
-        return counts, last_log
+        self._summary_ok = True
+        return statistics
 
     def _scan_topics(self):
         summary = self._read_summary()
+        found = []
+        counts = None
         if summary is not None:
-            counts, last_log = summary
-        else:
-            counts, last_log = {}, 0
-            for opcode, body, _ in self._all_records():
+            for _ in self._walk(found):    # check every chunk (decompress and CRC)
+                pass
+            if not found:
+                counts, self.first_log_time, self.last_log_time = summary
+                self.complete = True
+        if counts is None:                 # no summary, or damage: count what can be read
+            found.clear()
+            self.complete = False
+            counts, undecodable, first, last = {}, {}, None, 0
+            for opcode, body, _ in self._all_records(found):
                 if opcode == _OP_MESSAGE:
                     (channel_id, _, log_time) = struct.unpack_from('<HIQ', body, 0)
-                    counts[channel_id] = counts.get(channel_id, 0) + 1
-                    last_log = max(last_log, log_time)
+                    if channel_id in self._channels:
+                        counts[channel_id] = counts.get(channel_id, 0) + 1
+                    else:
+                        undecodable[channel_id] = undecodable.get(channel_id, 0) + 1
+                    last = max(last, log_time)
+                    first = log_time if first is None else min(first, log_time)
                 elif opcode in (_OP_SCHEMA, _OP_CHANNEL):
                     self._handle_definition(opcode, body)
+            self.first_log_time, self.last_log_time = first or 0, last
+            self.health.undecodable = {c: n for c, n in undecodable.items()
+                                       if c not in self._channels}
+        self.health.damaged = found
+        self.health.closed = self._summary_ok
+        self.health.complete = self.complete
+        for info in self.topics.values():
+            info.message_count = 0
         for channel_id, info in self._channels.items():
-            info.message_count = counts.get(channel_id, 0)
+            info.message_count += counts.get(channel_id, 0)
         if self.profile is None:
             raise FlappingInputError(
                 f'{self.mcap_path}: truncated before the end of the MCAP header; nothing was '
@@ -643,14 +898,20 @@ class BagReader:
                 f'{self.mcap_path}: not a ROS 2 bag (profile {self.profile!r}, encodings '
                 f'{sorted({t.serialization_format for t in self.topics.values()})}); give a '
                 'bag recorded from ROS 2 (cdr messages)')
-        self.message_count = sum(counts.values())
-        if not self.complete:
-            lost = self.size - (self.torn_at or self.size)
-            self.warnings.append(
-                f'{self.mcap_path} was not closed (recorder killed?): recovered '
-                f'{self.message_count} messages from complete chunks, {lost} bytes at the end '
-                'were incomplete and skipped')
-        self.last_log_time = last_log
+        self.message_count = sum(counts.get(c, 0) for c in self._channels)
+        problems = health_lines(self.health, self.mcap_path, self.message_count)
+        if self.message_count == 0 and (found or self.health.truncated_at is not None
+                                        or self.health.undecodable):
+            what = [d.describe() for d in found]
+            if self.health.undecodable:
+                what.append(f'{sum(self.health.undecodable.values())} messages whose channel '
+                            'definitions were in a damaged range')
+            if self.health.truncated_at is not None:
+                what.append(f'truncated at byte {self.health.truncated_at} of {self.size}')
+            raise FlappingInputError(
+                f'{self.mcap_path}: no message can be read: {"; ".join(what)}; nothing to '
+                'salvage, record again')
+        self.warnings.extend(problems)
 
     # -- messages --
     def messages(self, topics=None, in_log_time_order=True):
@@ -658,10 +919,12 @@ class BagReader:
 
         Lazy, chunk by chunk: a message is held back only until the next chunk starts later
         than it (chunks carry their earliest log time), so memory stays about one chunk.
+        Damaged ranges found when the bag was opened are skipped again.
         """
         wanted = None if topics is None else set(topics)
         pending = []
         counter = 0
+        gids = {}
         for opcode, body, chunk_start in self._all_records():
             if opcode == _OP_CHUNK:
                 while pending and pending[0][0] < chunk_start:
@@ -672,8 +935,10 @@ class BagReader:
                 info = self._channels.get(channel_id)
                 if info is None or (wanted is not None and info.name not in wanted):
                     continue
+                if channel_id not in gids:
+                    gids[channel_id] = self.channels[channel_id].metadata.get('publisher_gid')
                 message = RawMessage(info.name, log_time, publish_time, sequence,
-                                     bytes(body[22:]))
+                                     bytes(body[22:]), channel_id, gids[channel_id])
                 if in_log_time_order:
                     counter += 1
                     heapq.heappush(pending, (log_time, counter, message))
@@ -693,11 +958,12 @@ class BagReader:
                 yield name, data
 
     def summary(self):
-        """A short dict for people: path, complete, message counts per topic."""
+        """A short dict for people: path, complete, message counts per topic, health."""
         return {'path': str(self.mcap_path), 'complete': self.complete,
                 'messages': self.message_count,
                 'topics': {t.name: {'type': t.type, 'count': t.message_count}
-                           for t in self.topics.values()}}
+                           for t in self.topics.values()},
+                'health': self.health.as_dict()}
 
 
 def open_bag(path):
@@ -705,6 +971,6 @@ def open_bag(path):
     return BagReader(path)
 
 
-__all__ = ['BagReader', 'BagWriter', 'RawMessage', 'TopicInfo', 'bag_metadata',
+__all__ = ['BagReader', 'BagWriter', 'ChannelRecord', 'RawMessage', 'TopicInfo', 'bag_metadata',
            'default_bag_name', 'message_definition', 'open_bag', 'qos_profiles_from_yaml',
            'qos_profiles_to_yaml', 'type_description_hash', 'write_metadata_yaml']

@@ -5,7 +5,9 @@ message is published, as the very bytes recorded, at its original reception time
 the first one (divided by ``--rate``). The rig's ``/clock`` is in the bag and is replayed like
 any topic, so ``use_sim_time`` subscribers follow the rig's own time; ``--clock HZ`` publishes
 the bag's time instead (as ``ros2 bag play --clock`` does) for bags without it.
-Works on bags whose recorder was killed (everything before the torn tail is replayed).
+Works on bags whose recorder was killed (everything before the torn tail is replayed) and on
+damaged bags: each damaged range is named in one line and skipped; a bag with nothing readable
+is refused (exit 2).
 """
 import sys
 import time
@@ -162,12 +164,12 @@ def _main(argv, stop):
     try:
         args = build_parser(prog).parse_args(own_arguments(prog, argv))
         bag = BagReader(args.bag)
+        for warning in bag.warnings:     # damaged ranges, truncation: one line each
+            print(f'{prog}: warning: {warning}', file=sys.stderr, flush=True)
         topics = _check(args, bag)
     except FlappingInputError as error:
         report_error(prog, error)
         return 2
-    for warning in bag.warnings:
-        print(f'{prog}: warning: {warning}', file=sys.stderr)
     try:
         context = init_context(prog, argv)
     except FlappingInputError as error:

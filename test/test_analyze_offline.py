@@ -166,12 +166,13 @@ def _bad_inputs(tmp_path, synthetic_bag):
     cases['truncated in magic'] = (tmp_path / 'cut.mcap', 'truncated')
     (tmp_path / 'cut2.mcap').write_bytes(good[:14])
     cases['truncated in header'] = (tmp_path / 'cut2.mcap', 'truncated')
-    offset, length = _chunk_offsets(synthetic_bag / 'synthetic_0.mcap')[2]
+    # A damaged chunk is skipped, not refused (test_bag_salvage); damage everywhere is refused.
     damaged = bytearray(good)
-    middle = offset + 9 + length // 2
-    damaged[middle:middle + 64] = bytes(64)
+    for offset, length in _chunk_offsets(synthetic_bag / 'synthetic_0.mcap'):
+        middle = offset + 9 + length // 2
+        damaged[middle:middle + 64] = bytes(64)
     (tmp_path / 'corrupt.mcap').write_bytes(bytes(damaged))
-    cases['corrupt chunk'] = (tmp_path / 'corrupt.mcap', 'corrupt chunk')
+    cases['every chunk corrupt'] = (tmp_path / 'corrupt.mcap', 'no message can be read')
     # A valid ROS 2 bag of something else.
     other = BagWriter(tmp_path / 'chatter')
     other.add_topic(TopicInfo('/chatter', 'std_msgs/msg/String', [rig_recording.RELIABLE], '',
@@ -199,7 +200,7 @@ def _bad_inputs(tmp_path, synthetic_bag):
 
 
 CASES = ['missing', 'empty directory', 'empty file', 'not mcap', 'truncated in magic',
-         'truncated in header', 'corrupt chunk', 'unrelated bag', 'no rig/parameters',
+         'truncated in header', 'every chunk corrupt', 'unrelated bag', 'no rig/parameters',
          'not ros2']
 
 
