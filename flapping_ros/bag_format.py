@@ -349,7 +349,7 @@ def write_metadata_yaml(directory, metadata):
 
 
 # --- reading --------------------------------------------------------------------------------
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, slots=True)
 class RawMessage:
     """One recorded message: topic, log (reception) and publish time [ns], CDR bytes.
 
@@ -924,26 +924,34 @@ class BagReader:
         wanted = None if topics is None else set(topics)
         pending = []
         counter = 0
-        gids = {}
+        selected = {}            # channel id -> (topic, publisher gid), or None: not wanted
+        unpack = struct.unpack_from
+        push = heapq.heappush
         for opcode, body, chunk_start in self._all_records():
-            if opcode == _OP_CHUNK:
-                while pending and pending[0][0] < chunk_start:
-                    yield heapq.heappop(pending)[2]
-            elif opcode == _OP_MESSAGE:
-                (channel_id, sequence, log_time, publish_time) = struct.unpack_from(
-                    '<HIQQ', body, 0)
-                info = self._channels.get(channel_id)
-                if info is None or (wanted is not None and info.name not in wanted):
+            if opcode == _OP_MESSAGE:
+                (channel_id, sequence, log_time, publish_time) = unpack('<HIQQ', body, 0)
+                try:
+                    target = selected[channel_id]
+                except KeyError:
+                    info = self._channels.get(channel_id)
+                    target = None
+                    if info is not None and (wanted is None or info.name in wanted):
+                        target = (info.name,
+                                  self.channels[channel_id].metadata.get('publisher_gid'))
+                    if info is not None:
+                        selected[channel_id] = target
+                if target is None:
                     continue
-                if channel_id not in gids:
-                    gids[channel_id] = self.channels[channel_id].metadata.get('publisher_gid')
-                message = RawMessage(info.name, log_time, publish_time, sequence,
-                                     bytes(body[22:]), channel_id, gids[channel_id])
+                message = RawMessage(target[0], log_time, publish_time, sequence,
+                                     bytes(body[22:]), channel_id, target[1])
                 if in_log_time_order:
                     counter += 1
-                    heapq.heappush(pending, (log_time, counter, message))
+                    push(pending, (log_time, counter, message))
                 else:
                     yield message
+            elif opcode == _OP_CHUNK:
+                while pending and pending[0][0] < chunk_start:
+                    yield heapq.heappop(pending)[2]
             elif opcode in (_OP_SCHEMA, _OP_CHANNEL):
                 self._handle_definition(opcode, body)
         while pending:

@@ -22,6 +22,8 @@ COMMANDS = {
     'replay': ('flapping_ros.replay_node', 'node', 'republish an MCAP bag with its timing'),
     'analyze': ('flapping_ros.analyze_command', 'argparse',
                 'St and tau\' per constant-parameter segment of a recording'),
+    'bag': ('flapping_ros.bag_command', 'argparse',
+            'bag info BAG, bag repair BAG [-o OUT]: inspect and salvage recordings'),
     'paper': ('flapping_ros.paper_command', 'argparse',
               "reproduce the paper's figures and tables"),
 }
