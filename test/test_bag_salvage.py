@@ -1,0 +1,210 @@
+"""Reading damaged bags: a bad chunk costs that chunk only, and its loss is counted exactly.
+
+Damaged copies are made of intact bags (BagWriter-written, and the live rig's recording):
+one flipped bit in one chunk's compressed data, the first chunk's length field set to 2^62, a
+cut in the middle of a chunk, the summary and metadata.yaml removed (what SIGKILL leaves). The
+reference is independent of flapping_ros's reader: the `mcap` library's chunk indexes and chunk
+decoder on the intact original (bag_damage.chunks), which say where each chunk is and which
+messages are in it.
+"""
+import os
+
+import bag_damage
+import pytest
+import rig_live
+
+from flapping_ros import cli, replay_node
+from flapping_ros.bag_format import BagReader, BagWriter, TopicInfo
+from flapping_ros.errors import FlappingInputError
+
+TOPICS = ('/a', '/b', '/c')
+
+
+def write_bag(path, compression='zstd', count=600, chunk_size=4096, seed=1):
+    """A bag of random payloads on three topics, many small chunks."""
+    import random
+    rng = random.Random(seed)
+    writer = BagWriter(path, compression=compression, chunk_size=chunk_size)
+    for name in TOPICS:
+        writer.add_topic(TopicInfo(name, 'std_msgs/msg/String', [], '', 'ros2msg',
+                                   'string data'))
+    for i in range(count):
+        data = bytes(rng.randrange(256) for _ in range(rng.randrange(40, 200)))
+        writer.write(TOPICS[i % 3], data, 10 ** 18 + i * 10 ** 6, 10 ** 18 + i * 10 ** 6 - 5,
+                     i)
+    writer.close()
+    return writer.path
+
+
+@pytest.fixture(scope='module', params=['zstd', 'lz4', 'none'])
+def intact(request, tmp_path_factory):
+    path = tmp_path_factory.mktemp('intact') / 'bag'
+    mcap_path = write_bag(path, request.param)
+    return path, bag_damage.chunks(mcap_path)
+
+
+def _ours(path):
+    reader = BagReader(path)
+    return reader, [(m.channel_id, m.sequence, m.log_time, m.publish_time, m.data)
+                    for m in reader.messages(in_log_time_order=False)]
+
+
+def _expected(chunks, lost):
+    return [m for c in chunks if c.index not in lost for m in c.messages]
+
+
+@pytest.mark.parametrize('which', [0, 'middle', -1])
+def test_one_flipped_bit_costs_one_chunk(intact, which, tmp_path):
+    path, chunks = intact
+    assert len(chunks) > 10
+    chunk = chunks[len(chunks) // 2 if which == 'middle' else which]
+    bag_damage.copy_bag(path, tmp_path / 'bad', bag_damage.flip_bit(chunk))
+    if chunk.index == 0:       # the channel definitions are in the first chunk: the summary
+        assert BagReader(tmp_path / 'bad').health.closed     # still has them
+    reader, got = _ours(tmp_path / 'bad')
+    assert got == _expected(chunks, {chunk.index})
+    (damaged,) = reader.health.damaged
+    start, end, lost, reason = damaged
+    assert (start, end) == (chunk.start, chunk.end + chunk.index_length)
+    assert lost == len(chunk.messages) > 0
+    assert 'CRC' in reason or 'decompression' in reason
+    assert not reader.health.complete and reader.health.truncated_at is None
+    assert reader.message_count == len(got)
+    counts = {t.name: t.message_count for t in reader.topics.values()}
+    assert sum(counts.values()) == len(got)
+    assert any(f'bytes {start}-{end}' in w and f'{lost} messages lost' in w
+               for w in reader.warnings)
+
+
+def test_absurd_length_of_the_first_chunk(intact, tmp_path):
+    path, chunks = intact
+    first = chunks[0]
+    bag_damage.copy_bag(path, tmp_path / 'bad', bag_damage.set_length(first, 2 ** 62))
+    reader, got = _ours(tmp_path / 'bad')
+    assert got == _expected(chunks, {0})
+    (damaged,) = reader.health.damaged
+    assert damaged.start == first.start and damaged.messages_lost == len(first.messages)
+    assert 'length' in damaged.reason
+
+
+def test_absurd_length_without_a_summary_resynchronises(intact, tmp_path):
+    # No chunk index to say where the next chunk starts: the reader scans for it.
+    path, chunks = intact
+    third, last = chunks[2], chunks[-1]
+
+    def mutate(data):
+        data = bag_damage.cut(last.end + last.index_length)(data)    # SIGKILL: no summary
+        return bag_damage.set_length(third, 2 ** 62)(data)
+    bag_damage.copy_bag(path, tmp_path / 'bad', mutate, keep_metadata=False)
+    reader, got = _ours(tmp_path / 'bad')
+    assert not reader.health.closed
+    assert got == _expected(chunks, {2})
+    (damaged,) = reader.health.damaged
+    assert damaged.start == third.start
+    assert damaged.messages_lost == len(third.messages)   # from the message index records
+
+
+def test_damage_in_the_first_chunk_of_a_killed_bag_is_named(intact, tmp_path):
+    # Without a summary the channel definitions were only in the first chunk: nothing can be
+    # decoded, and the error says so (not "no rig topics").
+    path, chunks = intact
+    first, last = chunks[0], chunks[-1]
+    bag_damage.copy_bag(path, tmp_path / 'bad', lambda d: bag_damage.flip_bit(first)(
+        bag_damage.cut(last.end + last.index_length)(d)), keep_metadata=False)
+    with pytest.raises(FlappingInputError, match=f'bytes {first.start}-.*damaged.*channel '
+                       'definitions were in a damaged range'):
+        BagReader(tmp_path / 'bad')
+
+
+def test_truncation_mid_chunk_is_reported_as_truncation(intact, tmp_path):
+    path, chunks = intact
+    chunk = chunks[len(chunks) // 2]
+    bag_damage.copy_bag(path, tmp_path / 'cut', bag_damage.cut(chunk.start + chunk.length // 2))
+    reader, got = _ours(tmp_path / 'cut')
+    assert got == _expected(chunks, set(range(chunk.index, len(chunks))))
+    assert reader.health.truncated_at == chunk.start
+    assert not reader.health.damaged and not reader.health.closed
+    assert any(f'truncated at byte {chunk.start}' in w for w in reader.warnings)
+
+
+def test_killed_bag_reads_completely(intact, tmp_path):
+    path, chunks = intact
+    last = chunks[-1]
+    bag_damage.copy_bag(path, tmp_path / 'killed', bag_damage.cut(last.end + last.index_length),
+                        keep_metadata=False)
+    reader, got = _ours(tmp_path / 'killed')
+    assert got == _expected(chunks, set())
+    health = reader.health
+    assert not health.closed and health.truncated_at is None and not health.damaged
+
+
+def test_every_chunk_damaged_is_refused_by_replay(intact, tmp_path, capsys):
+    path, chunks = intact
+
+    def mutate(data):
+        for chunk in chunks:
+            data = bag_damage.flip_bit(chunk)(data)
+        return data
+    bag_damage.copy_bag(path, tmp_path / 'bad', mutate)
+    code = replay_node.main([str(tmp_path / 'bad')])
+    err = capsys.readouterr().err
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and 'no message can be read' in lines[0], err
+    assert f'bytes {chunks[0].start}-' in lines[0] and 'Traceback' not in err
+
+
+# -- the live rig's recording ---------------------------------------------------------------
+@pytest.fixture(scope='module')
+def live_run(tmp_path_factory):
+    return rig_live.live_run(tmp_path_factory)
+
+
+def _no_parameter_events(chunk, parameters_channel):
+    return all(m[0] != parameters_channel for m in chunk.messages)
+
+
+def test_one_flipped_bit_in_a_rig_recording_every_other_chunk_is_analysed(live_run, tmp_path,
+                                                                           capsys):
+    from flapping_ros.segment_analysis import analyze_bag
+
+    source = live_run['full']
+    (mcap_path,) = source.glob('*.mcap')
+    chunks = bag_damage.chunks(mcap_path)
+    channels = {topic for topic, _ in bag_damage.all_messages(mcap_path)}
+    assert '/odom' in channels
+    reader = BagReader(source)
+    by_topic = {c.topic: c.id for c in reader.channels.values()}
+    # A chunk late in the run, without a rig/parameters message (so the segments stay).
+    chunk = [c for c in chunks[len(chunks) // 2:-1]
+             if _no_parameter_events(c, by_topic['/rig/parameters'])][0]
+    bag_damage.copy_bag(source, tmp_path / 'bad', bag_damage.flip_bit(chunk))
+    damaged, intact = analyze_bag(tmp_path / 'bad'), analyze_bag(source)
+    odom_lost = sum(1 for m in chunk.messages if m[0] == by_topic['/odom'])
+    assert odom_lost > 0
+    assert damaged.bag['topics']['/odom']['count'] == \
+        intact.bag['topics']['/odom']['count'] - odom_lost
+    assert damaged.bag['messages'] == intact.bag['messages'] - len(chunk.messages)
+    assert [(r.re_f, r.t_start) for r in damaged.results] == \
+        [(r.re_f, r.t_start) for r in intact.results]
+    for bad, good in zip(damaged.results, intact.results):
+        assert bad.state == good.state
+        if good.strouhal is not None:
+            assert bad.strouhal == pytest.approx(good.strouhal, rel=1e-2)
+        if good.tau_fit is not None:
+            assert bad.tau_fit == pytest.approx(good.tau_fit, rel=5e-2)
+    code = cli.main(['analyze', str(tmp_path / 'bad'), '--no-figures', '-q'])
+    out = capsys.readouterr()
+    assert code == 0, out.err
+    (line,) = [w for w in out.err.splitlines() if 'damaged' in w]
+    assert f'bytes {chunk.start}-{chunk.end + chunk.index_length}' in line
+    assert f'{len(chunk.messages)} messages lost' in line
+
+
+def test_intact_bag_has_a_clean_bill(intact):
+    path, chunks = intact
+    reader = BagReader(path)
+    assert reader.health.complete and reader.health.closed and not reader.health.damaged
+    assert not reader.warnings
+    assert reader.message_count == sum(len(c.messages) for c in chunks)
+    assert os.path.exists(path / 'metadata.yaml')
