@@ -11,6 +11,8 @@ from mcap.reader import make_reader
 from mcap.records import Chunk, Message
 from mcap.stream_reader import StreamReader, breakup_chunk
 
+from flapping_ros.bag_format import BagWriter, TopicInfo
+
 
 class ChunkInfo:
     """One chunk of the intact file: where it is and the messages in it."""
@@ -92,3 +94,22 @@ def cut(at):
     def mutate(data):
         return data[:at]
     return mutate
+
+
+TOPICS = ('/a', '/b', '/c')
+
+
+def write_bag(path, compression='zstd', count=600, chunk_size=4096, seed=1):
+    """A bag of random payloads on three topics, many small chunks."""
+    import random
+    rng = random.Random(seed)
+    writer = BagWriter(path, compression=compression, chunk_size=chunk_size)
+    for name in TOPICS:
+        writer.add_topic(TopicInfo(name, 'std_msgs/msg/String', [], '', 'ros2msg',
+                                   'string data'))
+    for i in range(count):
+        data = bytes(rng.randrange(256) for _ in range(rng.randrange(40, 200)))
+        writer.write(TOPICS[i % 3], data, 10 ** 18 + i * 10 ** 6, 10 ** 18 + i * 10 ** 6 - 5,
+                     i)
+    writer.close()
+    return writer.path

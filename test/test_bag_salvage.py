@@ -14,32 +14,13 @@ import pytest
 import rig_live
 
 from flapping_ros import cli, replay_node
-from flapping_ros.bag_format import BagReader, BagWriter, TopicInfo
+from flapping_ros.bag_format import BagReader
 from flapping_ros.errors import FlappingInputError
-
-TOPICS = ('/a', '/b', '/c')
-
-
-def write_bag(path, compression='zstd', count=600, chunk_size=4096, seed=1):
-    """A bag of random payloads on three topics, many small chunks."""
-    import random
-    rng = random.Random(seed)
-    writer = BagWriter(path, compression=compression, chunk_size=chunk_size)
-    for name in TOPICS:
-        writer.add_topic(TopicInfo(name, 'std_msgs/msg/String', [], '', 'ros2msg',
-                                   'string data'))
-    for i in range(count):
-        data = bytes(rng.randrange(256) for _ in range(rng.randrange(40, 200)))
-        writer.write(TOPICS[i % 3], data, 10 ** 18 + i * 10 ** 6, 10 ** 18 + i * 10 ** 6 - 5,
-                     i)
-    writer.close()
-    return writer.path
-
 
 @pytest.fixture(scope='module', params=['zstd', 'lz4', 'none'])
 def intact(request, tmp_path_factory):
     path = tmp_path_factory.mktemp('intact') / 'bag'
-    mcap_path = write_bag(path, request.param)
+    mcap_path = bag_damage.write_bag(path, request.param)
     return path, bag_damage.chunks(mcap_path)
 
 
