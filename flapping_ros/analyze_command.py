@@ -105,6 +105,30 @@ def write_csv(analysis, path):
     return path
 
 
+def damage_notes(bag):
+    """A warning per damaged range that held (or may have held) rig/parameters messages.
+
+    A parameter change lost in a damaged chunk cannot split the segments, so the segment
+    spanning that range may mix two parameter sets. ``bag``: ``BagReader.summary()``.
+    """
+    from .segment_analysis import PARAMETERS_SUFFIX
+
+    notes = []
+    for damaged in bag.get('health', {}).get('damaged', []):
+        lost = damaged.get('lost_by_topic')
+        where = f"bytes {damaged['start']}-{damaged['end']}"
+        if lost is None:
+            held = 'an unknown number of messages, possibly rig/parameters ones'
+        else:
+            count = sum(n for topic, n in lost.items() if topic.endswith(PARAMETERS_SUFFIX))
+            if not count:
+                continue
+            held = f'{count} rig/parameters message{"s" if count != 1 else ""}'
+        notes.append(f'the damaged range at {where} held {held}: a parameter change there '
+                     'may be missing, so the segment spanning it may mix two parameter sets')
+    return notes
+
+
 def run(args):
     from .segment_analysis import analyze_bag
 
@@ -115,6 +139,7 @@ def run(args):
     if args.curve_points is not None and args.curve_points < 0:
         raise FlappingInputError(f'--curve-points must be >= 0, got {args.curve_points}')
     analysis = analyze_bag(args.bag, progress)
+    analysis.warnings.extend(damage_notes(analysis.bag))
     for warning in analysis.warnings:
         print(f'analyze: warning: {warning}', file=sys.stderr, flush=True)
     figures = []

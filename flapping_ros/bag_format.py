@@ -473,8 +473,10 @@ class _Damage:
         if self.indexes_seen and not self.unknown and (
                 self.expected_channels is None or set(self.counts) == self.expected_channels):
             lost = sum(self.counts.values())
-        return DamagedRange(self.start, self.end, lost, '; '.join(self.reasons),
-                            self.log_times)
+        damaged = DamagedRange(self.start, self.end, lost, '; '.join(self.reasons),
+                               self.log_times)
+        damaged.by_channel = dict(self.counts) if lost is not None else None
+        return damaged
 
 
 class BagReader:
@@ -881,6 +883,14 @@ class BagReader:
             self.first_log_time, self.last_log_time = first or 0, last
             self.health.undecodable = {c: n for c, n in undecodable.items()
                                        if c not in self._channels}
+        for damaged in found:          # per topic, now that every channel is known
+            if damaged.by_channel is not None:
+                by_topic = {}
+                for channel_id, count in damaged.by_channel.items():
+                    channel = self.channels.get(channel_id)
+                    topic = channel.topic if channel else f'channel {channel_id}'
+                    by_topic[topic] = by_topic.get(topic, 0) + count
+                damaged.lost_by_topic = by_topic
         self.health.damaged = found
         self.health.closed = self._summary_ok
         self.health.complete = self.complete

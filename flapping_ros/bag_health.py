@@ -36,23 +36,28 @@ class DamagedRange(_Range):
 
     A 4-tuple ``(start, end, messages_lost, reason)``; ``log_times`` is (first, last) log time
     [ns since the epoch] of the messages lost when the chunk's header or index tells it, else
-    None.
+    None; ``lost_by_topic`` is ``{topic: count}`` when ``messages_lost`` is known (from the
+    message index records, per channel), else None.
     """
 
-    def __new__(cls, start, end, messages_lost, reason, log_times=None):
+    def __new__(cls, start, end, messages_lost, reason, log_times=None, lost_by_topic=None):
         self = super().__new__(cls, start, end, messages_lost, reason)
         self.log_times = log_times
+        self.lost_by_topic = lost_by_topic
         return self
 
     def as_dict(self):
         """JSON-ready form."""
-        return dict(self._asdict(), log_times=self.log_times)
+        return dict(self._asdict(), log_times=self.log_times, lost_by_topic=self.lost_by_topic)
 
     def describe(self):
         """``bytes A-B (N bytes): M messages lost (reason)``, one line."""
         lost = ('an unknown number of messages lost' if self.messages_lost is None
                 else f'{self.messages_lost} message{"s" if self.messages_lost != 1 else ""} '
                 'lost')
+        if self.lost_by_topic:
+            lost += ' (' + ', '.join(f'{topic} {count}' for topic, count
+                                     in sorted(self.lost_by_topic.items())) + ')'
         when = ''
         if self.log_times is not None and self.log_times[0] <= self.log_times[1]:
             first, last = (_utc(t) for t in self.log_times)

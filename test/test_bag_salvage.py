@@ -189,3 +189,24 @@ def test_intact_bag_has_a_clean_bill(intact):
     assert not reader.warnings
     assert reader.message_count == sum(len(c.messages) for c in chunks)
     assert os.path.exists(path / 'metadata.yaml')
+
+
+def test_a_lost_parameter_change_is_said(tmp_path, capsys):
+    import rig_recording
+    from mcap.reader import make_reader
+
+    writer, _, _, _ = rig_recording.write_synthetic_bag(
+        tmp_path / 'rig', [(1e4, 0.0, 40.0), (300.0, 40.0, 80.0)])
+    with open(writer.path, 'rb') as stream:
+        (parameters,) = [c.id for c in make_reader(stream).get_summary().channels.values()
+                         if c.topic == '/rig/parameters']
+    chunks = bag_damage.chunks(writer.path)
+    holding = [c for c in chunks if any(m[0] == parameters for m in c.messages)]
+    chunk = holding[-1]                  # the chunk with the change to Re_f = 300
+    assert chunk.index > 0
+    bag_damage.copy_bag(tmp_path / 'rig', tmp_path / 'bad', bag_damage.flip_bit(chunk))
+    code = cli.main(['analyze', str(tmp_path / 'bad'), '--no-figures', '-q'])
+    err = capsys.readouterr().err
+    assert code == 0
+    (note,) = [line for line in err.splitlines() if 'parameter change' in line]
+    assert f'bytes {chunk.start}-' in note and '1 rig/parameters message' in note
