@@ -515,6 +515,7 @@ class BagReader:
         self._channels = {}         # id -> TopicInfo
         self._chunk_index = {}      # chunk offset -> (record length, channel ids indexed)
         self._summary_ok = False
+        self.summary_problem = None
         self.health = BagHealth(size=self.size)
         self.first_log_time = 0
         self.last_log_time = 0
@@ -820,6 +821,10 @@ class BagReader:
                 return None
             stream.seek(summary_start)
             summary = stream.read(self.size - 37 - summary_start)
+        (crc,) = struct.unpack_from('<I', footer, 25)
+        if crc and zlib.crc32(footer[:25], zlib.crc32(summary)) != crc:
+            self.summary_problem = 'the summary section is damaged (CRC mismatch)'
+            return None
         try:
             self.profile, position = _read_string(body, 0)
             self.library, _ = _read_string(body, position)
@@ -893,6 +898,7 @@ class BagReader:
                 damaged.lost_by_topic = by_topic
         self.health.damaged = found
         self.health.closed = self._summary_ok
+        self.health.summary_problem = self.summary_problem
         self.health.complete = self.complete
         for info in self.topics.values():
             info.message_count = 0

@@ -86,6 +86,8 @@ class BagHealth:
     undecodable : dict
         ``{channel id: message count}`` of messages whose channel definition was lost in a
         damaged range (they cannot be decoded and are not returned).
+    summary_problem : str or None
+        Why a summary section that is present could not be used (e.g. its CRC), else None.
     """
 
     complete: bool = False
@@ -94,6 +96,7 @@ class BagHealth:
     size: int = 0
     damaged: list = dataclasses.field(default_factory=list)
     undecodable: dict = dataclasses.field(default_factory=dict)
+    summary_problem: typing.Optional[str] = None
 
     @property
     def recovered(self):
@@ -113,7 +116,8 @@ class BagHealth:
         return {'complete': self.complete, 'closed': self.closed,
                 'truncated_at': self.truncated_at, 'size': self.size,
                 'damaged': [d.as_dict() for d in self.damaged],
-                'undecodable': {str(k): v for k, v in self.undecodable.items()}}
+                'undecodable': {str(k): v for k, v in self.undecodable.items()},
+                'summary_problem': self.summary_problem}
 
 
 def health_lines(health, path, message_count):
@@ -128,8 +132,12 @@ def health_lines(health, path, message_count):
                      f'{channels} cannot be decoded: their channel definition was in a '
                      'damaged range')
     if not health.closed:
-        text = (f'{path} was not closed (recorder killed?): no summary, recovered '
-                f'{message_count} messages from complete chunks')
+        if health.summary_problem:
+            text = (f'{path}: {health.summary_problem}, so it was read record by record: '
+                    f'recovered {message_count} messages from complete chunks')
+        else:
+            text = (f'{path} was not closed (recorder killed?): no summary, recovered '
+                    f'{message_count} messages from complete chunks')
         if health.truncated_at is not None:
             text += (f'; truncated at byte {health.truncated_at} of {health.size}: '
                      f'{health.size - health.truncated_at} bytes at the end were incomplete '

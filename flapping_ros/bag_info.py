@@ -71,6 +71,8 @@ def health_summary(reader):
         state = 'complete'
     if health.closed:
         lines.append('closed: summary and chunk indexes present')
+    elif health.summary_problem:
+        lines.append(f'{health.summary_problem}: read record by record')
     else:
         lines.append('not closed (recorder killed or disk full?): no summary; read record by '
                      'record')

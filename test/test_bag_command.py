@@ -212,3 +212,21 @@ def test_usage_errors_are_one_line(capsys):
             cli.main(argv)
         err = capsys.readouterr().err
         assert stop.value.code == 2 and len(err.strip().splitlines()) == 1, err
+
+
+def test_repair_on_a_full_disk_leaves_nothing_half_written(intact, tmp_path, capsys,
+                                                           monkeypatch):
+    import errno
+
+    from flapping_ros import bag_repair
+
+    def full(*_):
+        raise OSError(errno.ENOSPC, 'No space left on device')
+    monkeypatch.setattr(bag_repair, 'write_metadata_yaml', full)
+    path, _ = intact
+    before = _digest(path)
+    code, out, err = _run(capsys, 'repair', path, '-o', tmp_path / 'copy')
+    assert code == 2
+    (line,) = err.strip().splitlines()
+    assert 'No space left on device' in line and str(tmp_path / 'copy') in line
+    assert list(tmp_path.iterdir()) == [] and _digest(path) == before

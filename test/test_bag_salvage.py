@@ -210,3 +210,27 @@ def test_a_lost_parameter_change_is_said(tmp_path, capsys):
     assert code == 0
     (note,) = [line for line in err.splitlines() if 'parameter change' in line]
     assert f'bytes {chunk.start}-' in note and '1 rig/parameters message' in note
+
+
+def test_a_damaged_summary_is_not_trusted(intact, tmp_path):
+    # One flipped bit in the statistics' message count: the footer's summary CRC catches it.
+    from mcap.reader import make_reader
+
+    path, chunks = intact
+    (mcap_path,) = path.glob('*.mcap')
+    data = mcap_path.read_bytes()
+    with open(mcap_path, 'rb') as stream:
+        count = make_reader(stream).get_summary().statistics.message_count
+    statistics = [i for i in range(len(data) - 37) if data[i] == 0x0B
+                  and data[i + 9:i + 17] == count.to_bytes(8, 'little')]
+    assert len(statistics) == 1
+
+    def mutate(data):
+        data[statistics[0] + 9] ^= 1
+        return data
+    bag_damage.copy_bag(path, tmp_path / 'bad', mutate)
+    reader, got = _ours(tmp_path / 'bad')
+    assert got == _expected(chunks, set())
+    assert reader.message_count == count
+    assert not reader.health.closed and reader.health.summary_problem
+    assert any('summary section is damaged' in w for w in reader.warnings)
