@@ -666,6 +666,7 @@ class BagReader:
         """
         size = self.size
         damage = None
+        data_ended = False
         with open(self.mcap_path, 'rb') as stream:
             self._check_magic(stream)
             offset = 8
@@ -691,6 +692,8 @@ class BagReader:
                     body = stream.read(length)
                     if opcode == _OP_CHUNK:
                         data, problem = _open_chunk(body)
+                if problem is not None and data_ended:
+                    break      # in a summary section that could not be used: no data lost
                 if problem is not None:
                     indexed = self._chunk_index.get(offset)
                     if indexed is not None and self._plausible(stream, offset + indexed[0]):
@@ -720,11 +723,14 @@ class BagReader:
                             times = struct.unpack_from('<QQ', body, 0)
                         damage = _Damage(offset, after, problem,
                                          None if indexed is None else indexed[1], times)
+                        # Only a chunk's own index records count its messages.
+                        damage.unknown = opcode != _OP_CHUNK and indexed is None
                     offset = after
                     continue
                 offset = end
                 if opcode == _OP_MESSAGE_INDEX:
-                    if damage is not None and damage.end == offset - 9 - length:
+                    if damage is not None and damage.end == offset - 9 - length \
+                            and length >= 6:
                         (channel_id, array) = struct.unpack_from('<HI', body, 0)
                         damage.counts[channel_id] = damage.counts.get(channel_id, 0) + array // 16
                         damage.indexes_seen = True
@@ -735,8 +741,10 @@ class BagReader:
                         found.append(damage.close())
                     damage = None
                 yield offset - 9 - length, opcode, body, data
-                if opcode == _OP_DATA_END and self._summary_ok:
-                    return
+                if opcode == _OP_DATA_END:
+                    data_ended = True
+                    if self._summary_ok:
+                        return
                 if opcode == _OP_FOOTER:
                     self.complete = stream.read(8) == _MAGIC
                     if not self.complete:

@@ -234,3 +234,28 @@ def test_a_damaged_summary_is_not_trusted(intact, tmp_path):
     assert reader.message_count == count
     assert not reader.health.closed and reader.health.summary_problem
     assert any('summary section is damaged' in w for w in reader.warnings)
+
+
+def test_damage_that_is_not_a_chunk_has_an_unknown_loss(intact, tmp_path):
+    # The opcode byte of a chunk flipped: without the summary's chunk index the record is no
+    # longer known to be a chunk, so the index records after it cannot be trusted to be its
+    # own; with the chunk index the loss is exact.
+    path, chunks = intact
+    chunk, last = chunks[3], chunks[-1]
+
+    def mutate(data):
+        data[chunk.start] = 0x66
+        return data
+    for closed in (True, False):
+        bad = tmp_path / f'bad_{closed}'
+        bag_damage.copy_bag(path, bad, mutate if closed else lambda d: mutate(
+            bag_damage.cut(last.end + last.index_length)(d)), keep_metadata=closed)
+        reader, got = _ours(bad)
+        assert got == _expected(chunks, {3})
+        (damaged,) = reader.health.damaged
+        assert damaged.start == chunk.start and 'unknown record opcode 0x66' in damaged.reason
+        if closed:
+            assert damaged.messages_lost == len(chunk.messages)
+        else:
+            assert damaged.messages_lost is None
+            assert any('an unknown number of messages lost' in w for w in reader.warnings)
