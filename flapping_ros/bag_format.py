@@ -516,6 +516,7 @@ class BagReader:
         self._chunk_index = {}      # chunk offset -> (record length, channel ids indexed)
         self._summary_ok = False
         self.summary_problem = None
+        self.unreadable_definitions = 0
         self.health = BagHealth(size=self.size)
         self.first_log_time = 0
         self.last_log_time = 0
@@ -631,6 +632,18 @@ class BagReader:
         opcode, length = struct.unpack('<BQ', after)
         return opcode in _KNOWN_OPCODES and end + 9 + length <= self.size
 
+    def _chunk_end_inside(self, stream, offset):
+        """End of the chunk at ``offset`` by the lengths in its header (None if unreadable)."""
+        stream.seek(offset + 9)
+        head = stream.read(40 + 8)
+        if len(head) < 40:
+            return None
+        (name_length,) = struct.unpack_from('<I', head, 28)
+        if name_length > 8 or len(head) < 40 + name_length:
+            return None
+        (records,) = struct.unpack_from('<Q', head, 32 + name_length)
+        return offset + 9 + 40 + name_length + records
+
     def _resync(self, stream, offset):
         """Offset of the next plausible record after ``offset``, or None (nothing follows)."""
         for start in sorted(s for s in self._chunk_index if s > offset):
@@ -696,11 +709,16 @@ class BagReader:
                     break      # in a summary section that could not be used: no data lost
                 if problem is not None:
                     indexed = self._chunk_index.get(offset)
-                    if indexed is not None and self._plausible(stream, offset + indexed[0]):
-                        after = offset + indexed[0]
-                    elif end <= size and self._plausible(stream, end):
-                        after = end
-                    else:
+                    # Where the record ends by the chunk index, its length field, and (for a
+                    # chunk) the lengths inside its header; else resynchronise by scanning.
+                    ends = [offset + indexed[0]] if indexed is not None else []
+                    ends.append(end)
+                    if opcode == _OP_CHUNK:
+                        ends.append(self._chunk_end_inside(stream, offset))
+                    after = next((e for e in ends if e is not None and e <= size
+                                  and self._plausible(stream, e)), None)
+                    known_end = after is not None
+                    if after is None:
                         after = self._resync(stream, offset)
                     seek = True
                     if after is None:
@@ -723,8 +741,10 @@ class BagReader:
                             times = struct.unpack_from('<QQ', body, 0)
                         damage = _Damage(offset, after, problem,
                                          None if indexed is None else indexed[1], times)
-                        # Only a chunk's own index records count its messages.
-                        damage.unknown = opcode != _OP_CHUNK and indexed is None
+                        # Only a chunk's own index records, right after its end, count its
+                        # messages (a scan may have skipped some of them).
+                        damage.unknown = not known_end or (
+                            opcode != _OP_CHUNK and indexed is None)
                     offset = after
                     continue
                 offset = end
@@ -754,6 +774,12 @@ class BagReader:
             found.append(damage.close())
 
     def _handle_definition(self, opcode, body):
+        try:
+            self._parse_definition(opcode, body)
+        except (struct.error, UnicodeDecodeError):
+            self.unreadable_definitions += 1   # only outside a CRC-checked chunk
+
+    def _parse_definition(self, opcode, body):
         if opcode == _OP_SCHEMA:
             (schema_id,) = struct.unpack_from('<H', body, 0)
             name, position = _read_string(body, 2)
@@ -801,8 +827,11 @@ class BagReader:
                 for inner, record in _inner_records(data):
                     yield inner, record, start_time
             elif opcode == _OP_HEADER:
-                self.profile, position = _read_string(body, 0)
-                self.library, _ = _read_string(body, position)
+                try:
+                    self.profile, position = _read_string(body, 0)
+                    self.library, _ = _read_string(body, position)
+                except (struct.error, UnicodeDecodeError):
+                    self.profile = self.library = None
             elif opcode == _OP_DATA_END:
                 in_summary = True
             else:
@@ -859,6 +888,7 @@ class BagReader:
             usable = False
         if not usable:
             self.profile = None
+            self.unreadable_definitions = 0
             self.schemas.clear()
             self.channels.clear()
             self._channels.clear()
@@ -924,6 +954,9 @@ class BagReader:
                 'bag recorded from ROS 2 (cdr messages)')
         self.message_count = sum(counts.get(c, 0) for c in self._channels)
         problems = health_lines(self.health, self.mcap_path, self.message_count)
+        if self.unreadable_definitions:
+            problems.append(f'{self.mcap_path}: {self.unreadable_definitions} schema or channel '
+                            'record(s) outside the chunks are unreadable and were ignored')
         if self.message_count == 0 and (found or self.health.truncated_at is not None
                                         or self.health.undecodable):
             what = [d.describe() for d in found]
@@ -985,8 +1018,11 @@ class BagReader:
         """Yield (name, dict) of every MCAP metadata record (e.g. rosbag2's)."""
         for opcode, body, _ in self._all_records():
             if opcode == _OP_METADATA:
-                name, position = _read_string(body, 0)
-                data, _ = _read_map(body, position)
+                try:
+                    name, position = _read_string(body, 0)
+                    data, _ = _read_map(body, position)
+                except (struct.error, UnicodeDecodeError):
+                    continue           # a damaged metadata record outside any chunk
                 yield name, data
 
     def summary(self):

@@ -259,3 +259,52 @@ def test_damage_that_is_not_a_chunk_has_an_unknown_loss(intact, tmp_path):
         else:
             assert damaged.messages_lost is None
             assert any('an unknown number of messages lost' in w for w in reader.warnings)
+
+
+def test_fuzzed_damage_never_yields_a_wrong_message_or_count(intact, tmp_path):
+    # 60 files with 1-3 random faults each (bit flips, zeroed stretches, overwritten chunk
+    # length fields, deleted and inserted bytes, which shift everything after them): every
+    # message read is one of the original's, at most once; nothing but a one-line
+    # FlappingInputError is raised; the count reported is the count read; and when every loss
+    # is known, read + lost = the original's count.
+    import random
+
+    path, chunks = intact
+    (mcap_path,) = path.glob('*.mcap')
+    original = mcap_path.read_bytes()
+    every = {m for c in chunks for m in c.messages}
+    rng = random.Random(11)
+    exact = 0
+    for trial in range(60):
+        data = bytearray(original)
+        for _ in range(rng.randrange(1, 4)):
+            at, kind = rng.randrange(8, len(data)), rng.randrange(5)
+            if kind == 0:
+                data[at] ^= 1 << rng.randrange(8)
+            elif kind == 1:
+                stretch = min(rng.randrange(1, 300), len(data) - at)
+                data[at:at + stretch] = bytes(stretch)
+            elif kind == 2:
+                chunk = rng.choice(chunks)
+                data[chunk.start + 1:chunk.start + 9] = rng.randrange(2 ** 64).to_bytes(
+                    8, 'little')
+            elif kind == 3:
+                del data[at:at + rng.randrange(1, 50)]
+            else:
+                data[at:at] = bytes(rng.randrange(1, 50))
+        bad = tmp_path / f'fuzz{trial}.mcap'
+        bad.write_bytes(bytes(data))
+        try:
+            reader, got = _ours(bad)
+        except FlappingInputError as error:
+            assert '\n' not in str(error)
+            continue
+        assert set(got) <= every, trial
+        assert len(set(got)) == len(got), trial
+        assert reader.message_count == len(got), trial
+        health = reader.health
+        if health.truncated_at is None and not health.undecodable and all(
+                d.messages_lost is not None for d in health.damaged):
+            assert len(got) + sum(d.messages_lost for d in health.damaged) == len(every), trial
+            exact += 1
+    assert exact >= 10            # the exact-count branch was exercised
