@@ -196,7 +196,7 @@ def test_a_lost_parameter_change_is_said(tmp_path, capsys):
     from mcap.reader import make_reader
 
     writer, _, _, _ = rig_recording.write_synthetic_bag(
-        tmp_path / 'rig', [(1e4, 0.0, 40.0), (300.0, 40.0, 80.0)])
+        tmp_path / 'rig', [(10.0, 0.0, 10.0), (300.0, 10.0, 12.0)])
     with open(writer.path, 'rb') as stream:
         (parameters,) = [c.id for c in make_reader(stream).get_summary().channels.values()
                          if c.topic == '/rig/parameters']
