@@ -230,3 +230,29 @@ def test_repair_on_a_full_disk_leaves_nothing_half_written(intact, tmp_path, cap
     (line,) = err.strip().splitlines()
     assert 'No space left on device' in line and str(tmp_path / 'copy') in line
     assert list(tmp_path.iterdir()) == [] and _digest(path) == before
+
+
+def test_repair_of_the_live_recorder_killed_by_sigkill_opens_in_rosbags(tmp_path, capsys,
+                                                                        tmp_path_factory):
+    # The acceptance case: the recorder SIGKILLed half way through the live rig run.
+    import rig_live
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    killed = rig_live.live_run(tmp_path_factory)['killed']
+    assert not (killed / 'metadata.yaml').exists()
+    before = _digest(killed)
+    code, out, err = _run(capsys, 'repair', killed, '-o', tmp_path / 'fixed')
+    assert code == 0, err
+    assert _digest(killed) == before
+    expected = sorted((m.topic, m.log_time, m.data) for m in BagReader(killed).messages())
+    assert len(expected) > 1000
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with Reader(tmp_path / 'fixed') as reader:
+        got = []
+        for connection, timestamp, raw in reader.messages():
+            store.deserialize_cdr(raw, connection.msgtype)    # strict: the whole message
+            got.append((connection.topic, timestamp, bytes(raw)))
+    assert sorted(got) == expected
+    (copy,) = (tmp_path / 'fixed').glob('*.mcap')
+    assert sorted((t, k[2], k[4]) for t, k in bag_damage.all_messages(copy)) == expected
