@@ -1,7 +1,7 @@
 """Reading an intact bag with flapping_ros's salvaging BagReader, against the mcap library.
 
 Writes a bag with BagWriter (5 topics, ``--messages`` messages of 300 random bytes, zstd
-chunks; or reads ``--bag``), then times, best of ``--repeat``: opening it (``BagReader(path)``:
+chunks; or reads ``--bag``), then measures the CPU time, best of ``--repeat``: opening it (``BagReader(path)``:
 summary, and since the salvaging reader, a decompress + CRC check of every chunk), reading every
 message (``messages()``), and as the baseline in the same process the mcap library's seeking
 reader reading every message (``make_reader(f).iter_messages()``). Prints the times and ratios.
@@ -32,11 +32,12 @@ def write_bag(path, count):
 
 
 def best(function, repeat):
+    """Least CPU time [s] of this process over ``repeat`` calls (robust on a shared machine)."""
     times = []
     for _ in range(repeat):
-        started = time.perf_counter()
+        started = time.process_time()
         function()
-        times.append(time.perf_counter() - started)
+        times.append(time.process_time() - started)
     return min(times)
 
 
