@@ -7,6 +7,8 @@ reference is independent of flapping_ros's reader: the `mcap` library's chunk in
 decoder on the intact original (bag_damage.chunks), which say where each chunk is and which
 messages are in it.
 """
+import json
+import math
 import os
 
 import bag_damage
@@ -160,26 +162,29 @@ def test_one_flipped_bit_in_a_rig_recording_every_other_chunk_is_analysed(live_r
     chunk = [c for c in chunks[len(chunks) // 2:-1]
              if _no_parameter_events(c, by_topic['/rig/parameters'])][0]
     bag_damage.copy_bag(source, tmp_path / 'bad', bag_damage.flip_bit(chunk))
-    damaged, intact = analyze_bag(tmp_path / 'bad'), analyze_bag(source)
-    odom_lost = sum(1 for m in chunk.messages if m[0] == by_topic['/odom'])
-    assert odom_lost > 0
-    assert damaged.bag['topics']['/odom']['count'] == \
-        intact.bag['topics']['/odom']['count'] - odom_lost
-    assert damaged.bag['messages'] == intact.bag['messages'] - len(chunk.messages)
-    assert [(r.re_f, r.t_start) for r in damaged.results] == \
-        [(r.re_f, r.t_start) for r in intact.results]
-    for bad, good in zip(damaged.results, intact.results):
-        assert bad.state == good.state
-        if good.strouhal is not None:
-            assert bad.strouhal == pytest.approx(good.strouhal, rel=1e-2)
-        if good.tau_fit is not None:
-            assert bad.tau_fit == pytest.approx(good.tau_fit, rel=5e-2)
-    code = cli.main(['analyze', str(tmp_path / 'bad'), '--no-figures', '-q'])
+    intact = analyze_bag(source)
+    code = cli.main(['analyze', str(tmp_path / 'bad'), '--json', '--no-figures', '-q'])
     out = capsys.readouterr()
     assert code == 0, out.err
+    damaged = json.loads(out.out)
+    odom_lost = sum(1 for m in chunk.messages if m[0] == by_topic['/odom'])
+    assert odom_lost > 0
+    assert damaged['bag']['topics']['/odom']['count'] == \
+        intact.bag['topics']['/odom']['count'] - odom_lost
+    assert damaged['bag']['messages'] == intact.bag['messages'] - len(chunk.messages)
+    assert [(s['re_f'], s['t_start']) for s in damaged['segments']] == \
+        [(r.re_f, r.t_start) for r in intact.results]
+    for bad, good in zip(damaged['segments'], intact.results):
+        assert bad['state'] == good.state
+        if good.strouhal is not None and math.isfinite(good.strouhal):
+            assert bad['strouhal'] == pytest.approx(good.strouhal, rel=1e-2)
+        if good.tau_fit is not None:
+            assert bad['tau_fit'] == pytest.approx(good.tau_fit, rel=5e-2)
     (line,) = [w for w in out.err.splitlines() if 'damaged' in w]
     assert f'bytes {chunk.start}-{chunk.end + chunk.index_length}' in line
     assert f'{len(chunk.messages)} messages lost' in line
+    (health,) = damaged['bag']['health']['damaged']
+    assert (health['start'], health['messages_lost']) == (chunk.start, len(chunk.messages))
 
 
 def test_intact_bag_has_a_clean_bill(intact):
