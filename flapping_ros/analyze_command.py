@@ -27,6 +27,9 @@ def add_arguments(parser):
     parser.add_argument('--curve-points', type=int, default=None, metavar='N',
                         help='Re_f values of the model St curve in strouhal.png (default 24; '
                         '0: no curve)')
+    parser.add_argument('--node', metavar='NAME',
+                        help='analyse only the runs of this rig node (fully qualified, e.g. '
+                        '/flapping_sim2) when several rigs published on one namespace')
     parser.add_argument('-q', '--quiet', action='store_true', help='no progress messages')
 
 
@@ -53,24 +56,62 @@ def _st_cell(state, strouhal):
     return _number(strouhal)
 
 
+def _wall(ns):
+    import datetime
+    if ns is None:
+        return 'unknown'
+    return datetime.datetime.fromtimestamp(ns * 1e-9, datetime.timezone.utc).strftime(
+        '%Y-%m-%d %H:%M:%S UTC')
+
+
+def run_lines(analysis):
+    """One line per run (node, first wall time, time span), its missing-stamp counts, notes."""
+    lines = []
+    for run in analysis.runs:
+        what = {'first': '', 'restart': ', the rig restarted (its clock went back)',
+                'new publisher': ', a new publisher'}.get(run.cause, '')
+        lines.append(f'{run.rig} run {run.run}: node {run.node or "unknown"}, first sample at '
+                     f'{_wall(run.first_wall_ns)}, t = {run.time_from_s:.6g} .. '
+                     f'{run.time_to_s:.6g} s, {run.samples} samples{what}')
+        if run.analysis_missing_stamps is not None:
+            spans = ', '.join(f'{a:.6g}-{b:.6g} s' for a, b in run.holes[:3])
+            more = f' (+{len(run.holes) - 3} more)' if len(run.holes) > 3 else ''
+            lines.append(f'  missing stamps (counted by analyze on the publish grid): '
+                         f'{run.analysis_missing_stamps}'
+                         + (f' in {len(run.holes)} gap(s): {spans}{more}' if run.holes else ''))
+        if run.rig_missing_stamps is not None:
+            lines.append(f'  missing stamps (counted by the rig): {run.rig_missing_stamps} since '
+                         f'the node started, {run.rig_missing_in_window} while recorded')
+        if run.missing_agree is False:
+            lines.append(f'  WARNING: the counts disagree between t = {run.window_s[0]:.6g} and '
+                         f'{run.window_s[1]:.6g} s: the rig counted '
+                         f'{run.rig_missing_in_window}, analyze {run.analysis_missing_in_window};'
+                         ' samples were lost between the rig and the bag, or a count is wrong')
+        lines.extend(f'  {note}' for note in run.notes)
+    return lines
+
+
 def table_lines(analysis):
     """The human-readable table of the results, and a note per segment where needed."""
     bag = analysis.bag
     lines = [f"bag {bag['path']}: {'complete' if bag['complete'] else 'INCOMPLETE (recovered)'}"
-             f", {bag['messages']} messages, {len(analysis.segments)} segment(s)"]
-    header = (f"{'rig':<8} {'seg':>3} {'t_from':>8} {'t_to':>8} {'Re_f':>8} {'A':>6} {'M':>6} "
-              f"{'tau_fit':>8} {'tau_model':>9} {'St':>10} {'St_model':>10} {'dSt':>7} "
+             f", {bag['messages']} messages, {len(analysis.runs)} run(s), "
+             f"{len(analysis.segments)} segment(s)"]
+    lines.extend(run_lines(analysis))
+    header = (f"{'rig':<8} {'run':>3} {'seg':>3} {'t_from':>8} {'t_to':>8} {'Re_f':>8} "
+              f"{'A':>6} {'M':>6} {'tau_fit':>8} {'tau_model':>9} {'St':>10} {'St_model':>10} {'dSt':>7} "
               f"{'Re_U':>9} {'Re_U_model':>10}  state")
     lines.append(header)
     lines.append('-' * len(header))
     notes = []
     several = len({r.rig for r in analysis.results}) > 1
     for r in analysis.results:
-        where = f'rig {r.rig} segment {r.index}' if several else f'segment {r.index}'
+        where = (f'rig {r.rig} ' if several else '') + (
+            f'run {r.run} ' if len(analysis.runs) > 1 else '') + f'segment {r.index}'
         error = r.strouhal_error
         lines.append(
-            f'{r.rig:<8} {r.index:>3} {r.t_start:>8.1f} {r.t_end:>8.1f} {r.re_f:>8.4g} '
-            f'{r.amplitude:>6.3g} {r.mass:>6.3g} {_number(r.tau_fit):>8} '
+            f'{r.rig:<8} {r.run:>3} {r.index:>3} {r.t_start:>8.1f} {r.t_end:>8.1f} '
+            f'{r.re_f:>8.4g} {r.amplitude:>6.3g} {r.mass:>6.3g} {_number(r.tau_fit):>8} '
             f'{_number(r.tau_model):>9} {_st_cell(r.state, r.strouhal):>10} '
             f'{_st_cell(r.model_state, r.model_strouhal):>10} '
             f'{("-" if error is None else f"{100 * error:+.2f}%"):>7} '
@@ -78,11 +119,20 @@ def table_lines(analysis):
             f'{_number(r.model_re_u):>10}  {r.state}')
         if r.cause == 'reset':
             notes.append(f'  {where}: starts at a reset of the rig (x\' = 0, '
-                         f'v_x\' = {_number(r.initial_speed)})')
+                         f'v_x\' = {_number(r.initial_speed)} set)')
+        if not r.start_recorded:
+            notes.append(f'  {where}: the recording starts after these parameters took effect; '
+                         'from its first sample')
         if r.tau_fit is None:
             notes.append(f'  {where}: {r.tau_note}')
         if not r.settled:
-            notes.append(f'  {where}: {r.settle_note}')
+            last = (f' (last St {_number(r.last_strouhal)}, not a result)'
+                    if r.last_strouhal is not None else '')
+            notes.append(f'  {where}: {r.settle_note}{last}')
+        elif r.unmeasured_half_strokes:
+            notes.append(f'  {where}: {r.unmeasured_half_strokes} half strokes not measured '
+                         f'(a boundary in a sample gap longer than 1/{r.samples_needed} '
+                         'period)')
     if notes:
         lines.append('notes:')
         lines.extend(notes)
@@ -114,10 +164,16 @@ def run(args):
 
     if args.curve_points is not None and args.curve_points < 0:
         raise FlappingInputError(f'--curve-points must be >= 0, got {args.curve_points}')
-    analysis = analyze_bag(args.bag, progress)
+    analysis = analyze_bag(args.bag, progress, node=args.node)
     for warning in analysis.warnings:
         print(f'analyze: warning: {warning}', file=sys.stderr, flush=True)
-    figures = []
+    for run in analysis.runs:
+        if run.missing_agree is False:
+            print(f'analyze: WARNING: {run.rig} run {run.run}: the rig counted '
+                  f'{run.rig_missing_in_window} missing stamps, analyze '
+                  f'{run.analysis_missing_in_window} on the publish grid', file=sys.stderr,
+                  flush=True)
+    figures, figure_error = [], None
     if not args.no_figures:
         from .analysis_figures import CURVE_POINTS, write_figures
         out_dir = args.out_dir or default_out_dir(args.bag)
@@ -125,13 +181,15 @@ def run(args):
             figures = write_figures(analysis, out_dir, progress,
                                     CURVE_POINTS if args.curve_points is None
                                     else args.curve_points)
+        except FlappingInputError as error:
+            figure_error = str(error)
         except OSError as error:
-            raise FlappingInputError(
-                f'cannot write figures to {out_dir}: {error.strerror}; choose --out-dir') \
-                from None
+            figure_error = (f'cannot write figures to {out_dir}: {error.strerror}; choose '
+                            '--out-dir')
     csv_path = write_csv(analysis, args.csv) if args.csv else None
     if args.json:
         print(json.dumps({'bag': analysis.bag, 'warnings': analysis.warnings,
+                          'runs': [run.as_dict() for run in analysis.runs],
                           'segments': [r.as_dict() for r in analysis.results],
                           'figures': figures, 'csv': csv_path}, indent=2))
     else:
@@ -140,6 +198,9 @@ def run(args):
             print(f'figure: {path}')
         if csv_path:
             print(f'csv: {csv_path}')
+    if figure_error is not None:   # the results above stand; the figures are not written
+        print(f'analyze: error: {figure_error}', file=sys.stderr, flush=True)
+        return 1
     return 0
 
 

@@ -28,12 +28,9 @@ import numpy as np
 
 from .constants import CONSTANT_SPECS, AeroConstants
 from .errors import FlappingInputError
-from .rig import RigDimensions
+from .rig_traces import ParameterSet, RigTrace, find_rigs, read_rig_traces
+from .sampling import GAP_TOLERANCE, judge_sampling, nominal_samples_per_stroke, surge_ratios
 
-ODOM_TYPE = 'nav_msgs/msg/Odometry'
-PARAMETERS_TYPE = 'rcl_interfaces/msg/ParameterEvent'
-ODOM_SUFFIX = 'odom'
-PARAMETERS_SUFFIX = 'rig/parameters'
 #: Parameters whose change starts a new segment (everything that changes the physics or the
 #: conversion to dimensionless form; not real_time_factor or publishing rates).
 PHYSICS_PARAMETERS = ('re_f', 'amplitude', 'mass', 'chord', 'span', 'frequency', 'density',
@@ -54,148 +51,14 @@ SETTLE_WINDOW = 8
 #: Stationary: |U'| below this fraction of the mean heave speed 4A and not growing (the plate
 #: flaps in place; a decaying speed this small only keeps decaying, exponentially).
 STATIONARY_FRACTION = 1e-4
-#: Largest gap between samples [periods] across which x' is interpolated (cubic Hermite in x'
-#: and v_x': the error of U' grows like gap^4, ~0.05 % at 0.2 periods in flight).
+#: Default largest sample interval [periods] at a half-stroke boundary (5 samples per stroke,
+#: sampling.NYQUIST_MINIMUM); each segment uses 1 / the minimum its physics needs (sampling).
 MAX_GAP = 0.2
+#: The last SETTLE_WINDOW measured half strokes must lie within this many of the segment's last.
+END_WINDOW = 2 * 8
 
 
-# --- the recording ----------------------------------------------------------------------------
-@dataclasses.dataclass(frozen=True)
-class ParameterSet:
-    """The rig's effective parameters from one rig/parameters event."""
-
-    stamp: float          # simulation time [s] at which they took effect
-    values: dict          # every parameter received, name -> value
-
-    def physics_key(self):
-        return tuple(self.values.get(name) for name in PHYSICS_PARAMETERS)
-
-    @property
-    def re_f(self):
-        return float(self.values['re_f'])
-
-    @property
-    def amplitude(self):
-        return float(self.values['amplitude'])
-
-    @property
-    def mass(self):
-        return float(self.values['mass'])
-
-    def rig(self):
-        """The RigDimensions (chord, span, frequency, density) in force."""
-        keys = ('chord', 'span', 'frequency', 'density')
-        return RigDimensions(**{k: float(self.values[k]) for k in keys if k in self.values})
-
-    def constants(self):
-        """The nine aerodynamic constants in force (paper defaults for any not recorded)."""
-        return AeroConstants.from_mapping(
-            {k: float(self.values[k]) for k in CONSTANT_SPECS if k in self.values},
-            source='rig/parameters')
-
-
-@dataclasses.dataclass
-class RigTrace:
-    """One rig's motion and parameter history from a bag (SI units, simulation time)."""
-
-    namespace: str
-    time: np.ndarray      # [s]
-    x: np.ndarray         # forward position [m]
-    z: np.ndarray         # heave position [m]
-    vx: np.ndarray        # [m/s]
-    vz: np.ndarray        # [m/s]
-    parameters: list      # ParameterSet, by stamp
-
-
-def _parameter_value(item):
-    """The Python value of a decoded rcl_interfaces/Parameter (flat dict)."""
-    kind = item.get('value.type', 0)
-    field = {1: 'bool_value', 2: 'integer_value', 3: 'double_value', 4: 'string_value',
-             5: 'byte_array_value', 6: 'bool_array_value', 7: 'integer_array_value',
-             8: 'double_array_value', 9: 'string_array_value'}.get(kind)
-    return None if field is None else item.get('value.' + field)
-
-
-def _stamp(message, prefix):
-    return message[prefix + '.sec'] + message[prefix + '.nanosec'] * 1e-9
-
-
-def find_rigs(bag):
-    """Namespaces of the rigs in a bag: {namespace: (odom topic, parameters topic)}."""
-    def namespace(name, suffix):
-        return name[:-len(suffix)].rstrip('/') or '/'
-
-    odoms = {namespace(t.name, ODOM_SUFFIX): t.name for t in bag.topics.values()
-             if t.type == ODOM_TYPE and t.name.endswith('/' + ODOM_SUFFIX)}
-    params = {namespace(t.name, PARAMETERS_SUFFIX): t.name for t in bag.topics.values()
-              if t.type == PARAMETERS_TYPE and t.name.endswith('/' + PARAMETERS_SUFFIX)}
-    where = bag.mcap_path
-    if not odoms:
-        listed = ', '.join(f'{t.name} [{t.type}]' for t in bag.topics.values()) or 'none'
-        raise FlappingInputError(
-            f'{where}: no rig topics (no {ODOM_TYPE} "odom" topic; topics: {listed}); record '
-            'the rig with `flapping-ros record`')
-    rigs = {ns: (odom, params[ns]) for ns, odom in odoms.items() if ns in params}
-    if not rigs:
-        raise FlappingInputError(
-            f'{where}: has {", ".join(odoms.values())} but no rig/parameters topic, so M, A '
-            'and Re_f are unknown; record with the default topics of `flapping-ros record`')
-    return rigs
-
-
-def read_rig_traces(bag, progress=None):
-    """Decode the odom and rig/parameters messages of every rig in ``bag`` into RigTraces."""
-    from .cdr_reader import compile_decoder
-
-    rigs = find_rigs(bag)
-    decoders = {}
-    wanted = {}
-    for namespace, (odom, params) in rigs.items():
-        for topic in (odom, params):
-            info = bag.topics[topic]
-            if not info.definition:
-                raise FlappingInputError(f'{bag.mcap_path}: topic {topic} has no message '
-                                         'definition in the bag; it cannot be decoded')
-            decoders[topic] = compile_decoder(info.type, info.definition)
-        wanted[odom] = ('odom', namespace)
-        wanted[params] = ('params', namespace)
-    samples = {ns: [] for ns in rigs}
-    events = {ns: [] for ns in rigs}
-    total = sum(bag.topics[t].message_count for t in wanted) or 1
-    done = 0
-    for message in bag.messages(list(wanted), in_log_time_order=False):
-        kind, namespace = wanted[message.topic]
-        try:
-            decoded = decoders[message.topic](message.data)
-        except ValueError as error:
-            raise FlappingInputError(
-                f'{bag.mcap_path}: a {message.topic} message does not match its schema '
-                f'({error}); the bag is damaged') from None
-        if kind == 'odom':
-            samples[namespace].append((
-                _stamp(decoded, 'header.stamp'), decoded['pose.pose.position.x'],
-                decoded['pose.pose.position.z'], decoded['twist.twist.linear.x'],
-                decoded['twist.twist.linear.z']))
-        else:
-            values = {}
-            for item in decoded['new_parameters'] + decoded['changed_parameters']:
-                values[item['name']] = _parameter_value(item)
-            events[namespace].append((_stamp(decoded, 'stamp'), values))
-        done += 1
-        if progress is not None and done % 20000 == 0:
-            progress(f'decoded {done} of {total} rig messages')
-    traces = []
-    for namespace in rigs:
-        data = np.array(sorted(samples[namespace]), dtype=float).reshape(-1, 5)
-        if len(data):
-            keep = np.concatenate([[True], np.diff(data[:, 0]) > 0])
-            data = data[keep]
-        parameters, merged = [], {}
-        for stamp, values in sorted(events[namespace], key=lambda e: e[0]):
-            merged = {**merged, **values}
-            parameters.append(ParameterSet(stamp, dict(merged)))
-        traces.append(RigTrace(namespace, *data.T, parameters))
-    return traces
+# --- the recording: flapping_ros.rig_traces (runs: flapping_ros.run_split) ----------------------
 
 
 # --- segments -------------------------------------------------------------------------------
@@ -205,11 +68,13 @@ class Segment:
 
     index: int
     parameters: ParameterSet
-    t_start: float        # [s] simulation time
+    t_start: float        # [s] simulation time: the later of the change and the first sample
     t_end: float          # [s]
     start: int
     stop: int
     cause: str = 'start'  # what began it: 'start', 'parameters' (a change) or 'reset'
+    took_effect: float | None = None   # [s] when the parameters took effect (event stamp)
+    start_recorded: bool = True        # the recording holds the segment from its beginning
 
 
 def split_segments(trace):
@@ -219,7 +84,10 @@ def split_segments(trace):
     repeats the complete parameter set unchanged: the rig publishes its parameters only when
     something takes effect, and with nothing changed that is a reset (~/reset: x' = 0,
     v_x' = initial_speed at a stroke start). Events that change only pacing or output
-    (real_time_factor, rates, initial_speed before a reset) continue the segment.
+    (real_time_factor, rates, initial_speed before a reset) continue the segment. Events at one
+    stamp are one combination (rig_traces merges them). A segment starts at the first recorded
+    sample if the recording began later (a late-joining recorder); segments without samples
+    are left out.
     """
     if not trace.parameters:
         raise FlappingInputError(
@@ -244,14 +112,23 @@ def split_segments(trace):
             causes.append('reset')
         previous = event
     segments = []
-    end_time = trace.time[-1] if len(trace.time) else changes[-1].stamp
+    time = trace.time
+    end_time = time[-1] if len(time) else changes[-1].stamp
     for i, event in enumerate(changes):
-        t_end = changes[i + 1].stamp if i + 1 < len(changes) else end_time
-        start = int(np.searchsorted(trace.time, event.stamp, side='left'))
-        stop = int(np.searchsorted(trace.time, t_end, side='left')) if i + 1 < len(changes) \
-            else len(trace.time)
-        segments.append(Segment(len(segments) + 1, event, event.stamp, t_end, start, stop,
-                                causes[i]))
+        last = i + 1 == len(changes)
+        t_end = end_time if last else changes[i + 1].stamp
+        start = int(np.searchsorted(time, event.stamp, side='left'))
+        stop = len(time) if last else int(np.searchsorted(time, t_end, side='left'))
+        if stop - start < 2:
+            continue
+        t_start = max(event.stamp, float(time[start]))
+        t_end = min(t_end, float(time[stop - 1])) if last else t_end
+        # Recorded from its beginning: a sample before the change, or the first one within
+        # one and a half sample intervals of it (the publish grid need not hit the stamp).
+        recorded = start > 0 or (time[start] - event.stamp
+                                 <= 1.5 * (time[start + 1] - time[start]))
+        segments.append(Segment(len(segments) + 1, event, t_start, t_end, start, stop,
+                                causes[i], event.stamp, bool(recorded)))
     return segments
 
 
@@ -269,6 +146,11 @@ class HalfStrokes:
     def midpoints(self):
         return 0.5 * (self.boundaries[1:] + self.boundaries[:-1])
 
+    @property
+    def unmeasured(self):
+        """Half strokes left out because a boundary fell in too long a sample interval."""
+        return int((~np.isfinite(self.mean_speed)).sum())
+
 
 def heave_phase_offset(t, y, vy):
     """phi of y' = A sin(2 pi t' + phi) from samples of y' and v_y' (circular mean) [rad]."""
@@ -279,8 +161,12 @@ def heave_phase_offset(t, y, vy):
     return float(np.angle(residual.mean()))
 
 
-def hermite(t, x, v, at):
-    """x(at) by cubic Hermite interpolation of samples (t, x, dx/dt = v); NaN outside/gaps."""
+def hermite(t, x, v, at, max_gap=MAX_GAP):
+    """x(at) by cubic Hermite interpolation of samples (t, x, dx/dt = v); NaN outside/gaps.
+
+    An interval longer than ``max_gap`` (with the relative tolerance sampling.GAP_TOLERANCE,
+    so a regular grid converted to t' in floating point never trips it) gives NaN.
+    """
     at = np.asarray(at, dtype=float)
     i = np.clip(np.searchsorted(t, at, side='right') - 1, 0, max(len(t) - 2, 0))
     if len(t) < 2:
@@ -291,13 +177,14 @@ def hermite(t, x, v, at):
     h01, h11 = -2 * s ** 3 + 3 * s ** 2, s ** 3 - s ** 2
     value = h00 * x[i] + h10 * h * v[i] + h01 * x[i + 1] + h11 * h * v[i + 1]
     speed = (1 - s) * v[i] + s * v[i + 1]
-    bad = (at < t[0]) | (at > t[-1]) | (h > MAX_GAP) | (s < 0) | (s > 1)
+    bad = ((at < t[0]) | (at > t[-1]) | (h > max_gap * (1.0 + GAP_TOLERANCE)) | (s < 0)
+           | (s > 1))
     value[bad] = np.nan
     speed[bad] = np.nan
     return value, speed
 
 
-def half_stroke_averages(t, x, v, y, vy, t_from=None):
+def half_stroke_averages(t, x, v, y, vy, t_from=None, max_gap=MAX_GAP):
     """Half strokes fully inside the samples (and after ``t_from``), all dimensionless."""
     phi = heave_phase_offset(t, y, vy)
     if len(t) < 2:
@@ -309,7 +196,7 @@ def half_stroke_averages(t, x, v, y, vy, t_from=None):
         return HalfStrokes(np.array([]), np.array([]), np.array([]), phi)
     k = np.arange(k0, k1 + 1)
     boundaries = (k * np.pi - phi) / (2.0 * np.pi)
-    position, speed = hermite(t, x, v, boundaries)
+    position, speed = hermite(t, x, v, boundaries, max_gap)
     mean = np.diff(position) / np.diff(boundaries)
     return HalfStrokes(boundaries, mean, speed, phi)
 
@@ -358,14 +245,29 @@ def fit_growth_time(midpoints, mean_speed, amplitude, floor=1e-12):
 
 @dataclasses.dataclass
 class Terminal:
-    """The state at the end of a segment."""
+    """The state at the end of a segment.
 
-    state: str                 # 'flight', 'stationary' or 'not settled'
+    ``strouhal`` and ``re_u`` are given only for a settled state; a segment that did not settle
+    keeps its last value as ``last_strouhal`` / ``last_re_u`` with ``change_per_stroke``.
+    """
+
+    state: str                 # 'flight', 'stationary', 'not settled' or 'undersampled'
     settled: bool
-    mean_speed: float | None   # U' over the last stroke (|.|)
-    strouhal: float | None     # 2A/U' (inf when stationary)
-    re_u: float | None         # Re_f U'/A
+    mean_speed: float | None   # U' over the last stroke (|.|), settled only
+    strouhal: float | None     # 2A/U' (inf when stationary), settled only
+    re_u: float | None         # Re_f U'/A, settled only
     note: str = ''
+    last_mean_speed: float | None = None   # the last |U'| measured, whatever the state
+    last_strouhal: float | None = None
+    last_re_u: float | None = None
+    change_per_stroke: float | None = None  # relative change of U' per stroke at the end
+
+
+def _unsettled(note, current=None, amplitude=None, re_f=None, rate=None):
+    if current is None or not current > 0:
+        return Terminal('not settled', False, None, None, None, note, current, None, None, rate)
+    return Terminal('not settled', False, None, None, None, note, current,
+                    2.0 * amplitude / current, re_f * current / amplitude, rate)
 
 
 def terminal_state_of(mean_speed, amplitude, re_f, strokes):
@@ -375,25 +277,32 @@ def terminal_state_of(mean_speed, amplitude, re_f, strokes):
     still move in one direction, when a geometric extrapolation of their approach (ratio of
     successive changes from a log-linear fit) leaves less than SETTLE_TOLERANCE to go; or, if
     they scatter without a trend (sampling noise), when they agree to 2 SETTLE_TOLERANCE.
+    The averages judged must be the segment's last: all SETTLE_WINDOW of them among its last
+    END_WINDOW half strokes (holes in the samples leave half strokes unmeasured).
     """
     finite = np.isfinite(mean_speed)
     speed = np.abs(mean_speed[finite])
     if len(speed) < SETTLE_WINDOW:
         gaps = int((~finite).sum())
-        why = f' ({gaps} others span gaps > {MAX_GAP:g} periods in the samples)' if gaps else ''
-        return Terminal('not settled', False, None, None, None,
-                        f'not settled: only {len(speed)} complete half strokes recorded{why}; '
-                        f'{SETTLE_WINDOW} needed to judge')
+        why = f' ({gaps} others have a boundary in a hole of the samples)' if gaps else ''
+        return _unsettled(f'not settled: only {len(speed)} complete half strokes recorded'
+                          f'{why}; {SETTLE_WINDOW} needed to judge')
+    tail = np.isfinite(mean_speed[-END_WINDOW:])
+    if tail.sum() < SETTLE_WINDOW:
+        return _unsettled(
+            f'not judged: {int((~tail).sum())} of the last {len(tail)} half strokes have a '
+            f'boundary in a hole of the samples; fewer than {SETTLE_WINDOW} measured at the end')
     last = speed[-SETTLE_WINDOW:]
     current = float(last[-2:].mean())
+    steps = np.diff(last)
+    rate = 2.0 * abs(float(np.mean(steps[-2:]))) / current if current > 0 else None
     if current < STATIONARY_FRACTION * 4.0 * amplitude:
         if last[-1] <= last[0]:
             return Terminal('stationary', True, 0.0, math.inf, 0.0,
-                            f"stationary: |U'| = {current:.2g}, decaying")
-        return Terminal('not settled', False, current, None, None,
-                        f"not settled: |U'| = {current:.2g}, still growing from rest "
-                        '(taking off)')
-    steps = np.diff(last)
+                            f"stationary: |U'| = {current:.2g}, decaying", current,
+                            math.inf, 0.0, rate)
+        return _unsettled(f"not settled: |U'| = {current:.2g}, still growing from rest "
+                          '(taking off)', current, amplitude, re_f, rate)
     spread = float((last.max() - last.min()) / current)
     monotone = bool(np.all(steps > 0) or np.all(steps < 0))
     if spread < NOISE_FLOOR:
@@ -405,13 +314,11 @@ def terminal_state_of(mean_speed, amplitude, re_f, strokes):
     else:
         settled = spread < 2 * SETTLE_TOLERANCE
     if settled:
-        return Terminal('flight', True, current, 2.0 * amplitude / current,
-                        re_f * current / amplitude, 'settled')
-    rate = 2.0 * abs(float(np.mean(steps[-2:]))) / current
-    return Terminal('not settled', False, current, 2.0 * amplitude / current,
-                    re_f * current / amplitude,
-                    f"not settled: U' still changing by {100 * rate:.2g}% per stroke at the "
-                    f'end (after {strokes:.0f} strokes); St shown is the last value')
+        st, re_u = 2.0 * amplitude / current, re_f * current / amplitude
+        return Terminal('flight', True, current, st, re_u, 'settled', current, st, re_u, rate)
+    return _unsettled(f"not settled: U' still changing by {100 * rate:.2g}% per stroke at the "
+                      f'end (after {strokes:.0f} recorded strokes); no St (last value in '
+                      'last_strouhal)', current, amplitude, re_f, rate)
 
 
 # --- one segment, with the model's predictions -------------------------------------------------
@@ -422,7 +329,7 @@ class SegmentResult:
     rig: str
     index: int
     cause: str                # 'start', 'parameters' (a change took effect) or 'reset'
-    t_start: float            # t' at the start
+    t_start: float            # t' of the first recorded sample of the segment
     t_end: float
     time_start_s: float       # simulation time [s]
     time_end_s: float
@@ -430,7 +337,8 @@ class SegmentResult:
     amplitude: float
     mass: float
     half_strokes: int
-    initial_speed: float | None   # |v_x'| at the first half-stroke boundary
+    initial_speed: float | None   # |v_x'| the segment started from: the speed set (start,
+    #                               reset), else measured at the first half-stroke boundary
     tau_fit: float | None
     tau_fit_from: float | None
     tau_fit_to: float | None
@@ -448,12 +356,23 @@ class SegmentResult:
     model_strouhal: float | None
     model_re_u: float | None
     model_mean_speed: float | None
+    run: int = 1
+    node: str | None = None
+    run_label: str = ''
+    start_recorded: bool = True
+    samples_per_stroke: float | None = None
+    samples_needed: int | None = None       # for St (sampling.judge_sampling)
+    samples_needed_tau: int | None = None   # for tau'
+    unmeasured_half_strokes: int = 0        # a boundary in a hole of the samples
+    last_strouhal: float | None = None      # not settled: the last value, not a result
+    last_re_u: float | None = None
+    change_per_stroke: float | None = None
 
     @property
     def strouhal_error(self):
         """Relative difference of measured and predicted St (None if not comparable)."""
-        if not (self.settled and self.state == 'flight' and self.model_strouhal
-                and math.isfinite(self.model_strouhal)):
+        if not (self.settled and self.state == 'flight' and self.strouhal
+                and self.model_strouhal and math.isfinite(self.model_strouhal)):
             return None
         return self.strouhal / self.model_strouhal - 1.0
 
@@ -489,6 +408,18 @@ class SegmentData:
     constants: AeroConstants
 
 
+def _set_speed(trace, segment, rig):
+    """v_x' the rig set at a reset or start (its initial_speed), if recorded from that moment."""
+    speed = segment.parameters.values.get('initial_speed')
+    if segment.cause not in ('reset', 'start') or speed is None or not segment.start_recorded:
+        return None
+    if segment.cause == 'start':
+        # A start event at a stamp other than 0 is only the parameters in force (latched).
+        if segment.took_effect != 0.0:
+            return None
+    return float(speed)
+
+
 def analyze_segment(trace, segment, t_origin=0.0):
     """Analyse one segment; returns SegmentData (its .result is the table row)."""
     p = segment.parameters
@@ -500,25 +431,49 @@ def analyze_segment(trace, segment, t_origin=0.0):
     y = trace.z[sl] / chord
     vx = trace.vx[sl] / (chord * f)
     vy = trace.vz[sl] / (chord * f)
-    strokes = half_stroke_averages(t, x, vx, y, vy, t_from=segment.t_start * f)
     a, m, r = p.amplitude, p.mass, p.re_f
-    # Below this U' is rounding of x' (whose magnitude sets the precision of differences).
-    floor = 1e-12 * max(1.0, float(np.nanmax(np.abs(x), initial=1.0)))
-    fit = fit_growth_time(strokes.midpoints, strokes.mean_speed, a, floor)
-    duration = (segment.t_end - segment.t_start) * f
-    end = terminal_state_of(strokes.mean_speed, a, r, duration)
-    if len(strokes.speed_at_start) and np.isfinite(strokes.speed_at_start[0]):
-        start_speed = float(strokes.speed_at_start[0])
+    t_from = (segment.took_effect if segment.took_effect is not None else segment.t_start) * f
+    # Model first: the sampling the physics needs, and the prediction.
+    set_speed = _set_speed(trace, segment, rig)
+    probe = half_stroke_averages(t, x, vx, y, vy, t_from=t_from, max_gap=math.inf)
+    if set_speed is not None:
+        start_speed = set_speed
+    elif len(probe.speed_at_start) and np.isfinite(probe.speed_at_start[0]):
+        start_speed = abs(float(probe.speed_at_start[0]))
     else:
-        start_speed = float(vx[0]) if len(vx) else None
+        start_speed = abs(float(vx[0])) if len(vx) else None
     tau_model, model = predict(p, start_speed)
     branch = model.branch
+    c = p.constants()
+    beta_linear, beta_flight = surge_ratios(
+        m, a, r, c, tuple(b.speed_at_stroke_start for b in model.all_branches if b.stable))
+    verdict = judge_sampling(nominal_samples_per_stroke(
+        t, p.values.get('publish_rate_hz'), f), beta_linear, beta_flight)
+    strokes = half_stroke_averages(t, x, vx, y, vy, t_from=t_from,
+                                   max_gap=1.0 / verdict.needed_strouhal)
+    fit_strokes = strokes if verdict.needed_tau == verdict.needed_strouhal else \
+        half_stroke_averages(t, x, vx, y, vy, t_from=t_from, max_gap=1.0 / verdict.needed_tau)
+    # Below this U' is rounding of x' (whose magnitude sets the precision of differences).
+    floor = 1e-12 * max(1.0, float(np.nanmax(np.abs(x), initial=1.0)))
+    if verdict.enough_for_tau:
+        fit = fit_growth_time(fit_strokes.midpoints, fit_strokes.mean_speed, a, floor)
+    else:
+        fit = GrowthFit(None, note="no tau': " + verdict.note(verdict.needed_tau))
+    duration = (segment.t_end - segment.t_start) * f
+    if verdict.enough_for_strouhal:
+        end = terminal_state_of(strokes.mean_speed, a, r, duration)
+        if strokes.unmeasured and end.settled:
+            end = dataclasses.replace(end, note=end.note + f' ({strokes.unmeasured} half '
+                                      'strokes with a boundary in a hole of the samples left out)')
+    else:
+        end = Terminal('undersampled', False, None, None, None,
+                       verdict.note(verdict.needed_strouhal))
     result = SegmentResult(
         rig=trace.namespace, index=segment.index, cause=segment.cause,
         t_start=segment.t_start * f, t_end=segment.t_end * f,
         time_start_s=segment.t_start, time_end_s=segment.t_end,
         re_f=r, amplitude=a, mass=m, half_strokes=int(np.isfinite(strokes.mean_speed).sum()),
-        initial_speed=None if start_speed is None else abs(start_speed),
+        initial_speed=start_speed,
         tau_fit=fit.tau_prime, tau_fit_from=fit.t_from, tau_fit_to=fit.t_to,
         tau_fit_points=fit.points, tau_fit_rms=fit.rms_residual, tau_note=fit.note,
         tau_model=tau_model,
@@ -527,8 +482,15 @@ def analyze_segment(trace, segment, t_origin=0.0):
         model_state='stationary' if branch is None else 'flight',
         model_strouhal=math.inf if branch is None else branch.strouhal,
         model_re_u=0.0 if branch is None else branch.re_u,
-        model_mean_speed=0.0 if branch is None else branch.mean_speed)
-    return SegmentData(result, t, vx, strokes, fit, p.constants())
+        model_mean_speed=0.0 if branch is None else branch.mean_speed,
+        run=trace.run, node=trace.node, run_label=trace.label,
+        start_recorded=segment.start_recorded,
+        samples_per_stroke=verdict.samples_per_stroke, samples_needed=verdict.needed_strouhal,
+        samples_needed_tau=verdict.needed_tau, unmeasured_half_strokes=strokes.unmeasured,
+        last_strouhal=None if end.settled else end.last_strouhal,
+        last_re_u=None if end.settled else end.last_re_u,
+        change_per_stroke=end.change_per_stroke)
+    return SegmentData(result, t, vx, strokes, fit, c)
 
 
 @dataclasses.dataclass
@@ -537,35 +499,43 @@ class Analysis:
 
     bag: dict                  # BagReader.summary()
     warnings: list
-    segments: list             # SegmentData, rig by rig, in time order
-    traces: list               # RigTrace
+    segments: list             # SegmentData, rig by rig, run by run, in time order
+    traces: list               # RigTrace, one per run
+    runs: list = dataclasses.field(default_factory=list)   # run_report.RunResult per trace
 
     @property
     def results(self):
         return [s.result for s in self.segments]
 
 
-def analyze_bag(path, progress=None):
-    """Read a bag and analyse every segment of every rig in it."""
+def analyze_bag(path, progress=None, node=None):
+    """Read a bag and analyse every segment of every run of every rig in it.
+
+    ``node``: analyse only that node's runs (``--node``), e.g. when two rigs published on one
+    namespace's topics.
+    """
     from .bag_format import BagReader
+    from .run_report import run_result
 
     bag = BagReader(path)
     if progress is not None:
         progress(f'reading {bag.mcap_path} ({bag.message_count} messages)')
-    traces = read_rig_traces(bag, progress)
-    segments = []
+    traces = read_rig_traces(bag, progress, node)
+    segments, runs = [], []
     for trace in traces:
         if len(trace.time) == 0:
             raise FlappingInputError(
                 f'{bag.mcap_path}: rig {trace.namespace} has no odom messages; '
                 'record while the rig runs')
         parts = split_segments(trace)
+        runs.append(run_result(trace))
         for i, segment in enumerate(parts):
             if progress is not None:
-                progress(f'rig {trace.namespace}: segment {i + 1} of {len(parts)} '
-                         f'(Re_f = {segment.parameters.re_f:g}): fit and model prediction')
+                progress(f'rig {trace.namespace} {trace.label}: segment {i + 1} of '
+                         f'{len(parts)} (Re_f = {segment.parameters.re_f:g}): fit and model '
+                         'prediction')
             segments.append(analyze_segment(trace, segment))
-    return Analysis(bag.summary(), list(bag.warnings), segments, traces)
+    return Analysis(bag.summary(), list(bag.warnings), segments, traces, runs)
 
 
 __all__ = ['Analysis', 'GrowthFit', 'HalfStrokes', 'ParameterSet', 'RigTrace', 'Segment',
