@@ -11,6 +11,8 @@ import os
 
 import numpy as np
 
+from .figure_files import save_figure
+
 #: Re_f values of the model curve in the St figure (one batched return-map solve).
 CURVE_POINTS = 24
 
@@ -44,8 +46,10 @@ def velocity_figure(analysis, path, max_points=20000):
     axis.set_title("Forward speed: samples (lines) and half-stroke averages U' (dots)")
     axis.legend(fontsize=7, loc='best')
     figure.tight_layout()
-    figure.savefig(path, dpi=130)
-    plt.close(figure)
+    try:
+        save_figure(figure, path, dpi=130)
+    finally:
+        plt.close(figure)
     return path
 
 
@@ -74,8 +78,10 @@ def early_growth_figure(analysis, path):
     axis.set_title("Early exponential growth or decay; black lines: fits giving tau'")
     axis.legend(fontsize=7, loc='best')
     figure.tight_layout()
-    figure.savefig(path, dpi=130)
-    plt.close(figure)
+    try:
+        save_figure(figure, path, dpi=130)
+    finally:
+        plt.close(figure)
     return path
 
 
@@ -132,14 +138,25 @@ def strouhal_figure(analysis, path, progress=None, curve_points=CURVE_POINTS):
                   ha='center')
     axis.legend(fontsize=7, loc='best')
     figure.tight_layout()
-    figure.savefig(path, dpi=130)
-    plt.close(figure)
+    try:
+        save_figure(figure, path, dpi=130)
+    finally:
+        plt.close(figure)
     return path
 
 
 def write_figures(analysis, directory, progress=None, curve_points=CURVE_POINTS):
-    """Write the three figures into ``directory``; returns their paths."""
-    os.makedirs(directory, exist_ok=True)
+    """Write the three figures into ``directory``; returns their paths.
+
+    Each is written completely or not at all (figure_files.save_figure); a write error is one
+    FlappingInputError line naming the path.
+    """
+    from .errors import FlappingInputError
+    try:
+        os.makedirs(directory, exist_ok=True)
+    except OSError as error:
+        raise FlappingInputError(f'cannot create the figure directory {directory}: '
+                                 f'{error.strerror}; choose --out-dir') from None
     return [velocity_figure(analysis, os.path.join(directory, 'velocity.png')),
             early_growth_figure(analysis, os.path.join(directory, 'early_growth.png')),
             strouhal_figure(analysis, os.path.join(directory, 'strouhal.png'), progress,

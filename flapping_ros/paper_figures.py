@@ -65,9 +65,12 @@ def _mark_re_f_star(ax, value, label=None, text=False):
 
 
 def _save(fig, path):
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
-    return path
+    """Write the figure completely or not at all (figure_files.save_figure)."""
+    from .figure_files import save_figure
+    try:
+        return save_figure(fig, path, dpi=DPI)
+    finally:
+        plt.close(fig)
 
 
 # --- Fig. 2 -------------------------------------------------------------------------------
