@@ -229,6 +229,18 @@ def build_runs(namespace, odom_topic, odom_rows, events, diagnostics, node=None)
                 best = (d, i)
         if best is not None:
             owners.setdefault(best[1], []).append(k)
+    # Each diagnostics message goes to the one piece nearest in wall time (of its node).
+    diagnostic_owner = {}
+    for log, stamp, values, name in diagnostics:
+        best = None
+        for i, piece in enumerate(pieces):
+            if piece_nodes[i] and name not in piece_nodes[i]:
+                continue
+            d = _distance(log, piece.first_log + START_SLACK_S, piece.last_log)
+            if d <= DIAGNOSTICS_SLACK_S and (best is None or d < best[0]):
+                best = (d, i)
+        if best is not None:
+            diagnostic_owner.setdefault(best[1], []).append((stamp, values))
     runs = []
     for i, piece in enumerate(pieces):
         mine = [event_runs[k] for k in owners.get(i, [])]
@@ -246,11 +258,7 @@ def build_runs(namespace, odom_topic, odom_rows, events, diagnostics, node=None)
         first, last = piece.first_log, piece.last_log
         owner = next(iter(names)) if len(names) == 1 else (
             next(iter(piece_nodes[i])) if len(piece_nodes[i]) == 1 else None)
-        diag = sorted(((s, v) for (log, s, v, n) in diagnostics
-                       if (owner is None or n == owner)
-                       and first - DIAGNOSTICS_SLACK_S <= log <= last + DIAGNOSTICS_SLACK_S
-                       and piece.rows[0, 0] - 1e-9 <= s <= piece.rows[-1, 0] + 1.0),
-                      key=lambda d: d[0])
+        diag = sorted(diagnostic_owner.get(i, []), key=lambda d: d[0])
         if not runs:
             cause = 'first'
         elif piece.gid is not None and piece.gid != runs[-1].publisher_gid:
