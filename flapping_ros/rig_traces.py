@@ -13,7 +13,7 @@ import numpy as np
 from .constants import CONSTANT_SPECS, AeroConstants
 from .errors import FlappingInputError
 from .rig import RigDimensions
-from .run_split import build_runs
+from .run_split import NodeNotInRig, build_runs
 
 ODOM_TYPE = 'nav_msgs/msg/Odometry'
 PARAMETERS_TYPE = 'rcl_interfaces/msg/ParameterEvent'
@@ -210,12 +210,16 @@ def read_rig_traces(bag, progress=None, node=None):
         done += 1
         if progress is not None and done % 20000 == 0:
             progress(f'decoded {done} of {total} rig messages')
-    traces = []
+    traces, absent = [], None
     for namespace, (odom, _) in rigs.items():
         rows = {gid: np.array(found, dtype=float).reshape(-1, 6)
                 for gid, found in samples[namespace].items()}
-        runs = build_runs(namespace, odom, rows, events[namespace], diagnostics[namespace],
-                          node)
+        try:
+            runs = build_runs(namespace, odom, rows, events[namespace],
+                              diagnostics[namespace], node)
+        except NodeNotInRig as error:   # --node: another rig of the bag may be the one
+            absent = error
+            continue
         if not runs:
             traces.append(RigTrace(namespace, *np.empty((5, 0)),
                                    parameter_sets(_all_events(events[namespace], node))))
@@ -225,6 +229,8 @@ def read_rig_traces(bag, progress=None, node=None):
             traces.append(RigTrace(namespace, *data[:, :5].T, parameter_sets(run.events),
                                    run.number, run.node, run.publisher_gid, run.first_wall_ns,
                                    run.cause, run.diagnostics, run.notes))
+    if not traces and absent is not None:
+        raise FlappingInputError(str(absent))
     return traces
 
 

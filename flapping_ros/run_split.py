@@ -21,6 +21,10 @@ import numpy as np
 
 from .errors import FlappingInputError
 
+class NodeNotInRig(FlappingInputError):
+    """``node`` names no node of this rig (another rig of the bag may have it)."""
+
+
 #: A start event can arrive this long [s of wall time] before its run's first odom message.
 START_SLACK_S = 2.0
 #: Two events of one node at one stamp this far apart in wall time [s] are two rig starts.
@@ -211,8 +215,8 @@ def build_runs(namespace, odom_topic, odom_rows, events, diagnostics, node=None)
     if node is not None:
         if not any(r.node == node for r in event_runs):
             known = ', '.join(sorted({r.node for r in event_runs})) or 'none'
-            raise FlappingInputError(f'--node {node}: no such node in {namespace} rig/parameters '
-                                     f'(nodes: {known})')
+            raise NodeNotInRig(f'--node {node}: no such node in the rig/parameters of the bag '
+                               f'(nodes: {known})')
         keep = [i for i, p in enumerate(pieces) if not piece_nodes[i] or node in piece_nodes[i]]
         pieces = [pieces[i] for i in keep]
         piece_nodes = [piece_nodes[i] for i in keep]
@@ -270,5 +274,5 @@ def build_runs(namespace, odom_topic, odom_rows, events, diagnostics, node=None)
     return runs
 
 
-__all__ = ['EventRun', 'OdomPiece', 'Run', 'build_runs', 'merge_same_stamp', 'participant',
+__all__ = ['EventRun', 'NodeNotInRig', 'OdomPiece', 'Run', 'build_runs', 'merge_same_stamp', 'participant',
            'split_event_runs', 'split_pieces']

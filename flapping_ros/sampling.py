@@ -129,11 +129,17 @@ class SamplingVerdict:
                 f'need {needed}')
 
 
-def judge_sampling(samples_per_stroke, beta_linear, beta_flight):
-    """A SamplingVerdict from the nominal samples per stroke and the surge ratios."""
-    return SamplingVerdict(float(samples_per_stroke),
-                           minimum_samples_per_stroke(beta_flight, STROUHAL_TOLERANCE),
-                           minimum_samples_per_stroke(beta_linear, TAU_TOLERANCE))
+def judge_sampling(samples_per_stroke, beta_linear, beta_flight, can_fly=True):
+    """A SamplingVerdict from the nominal samples per stroke and the surge ratios.
+
+    ``can_fly`` False (the model has no stable flight branch for these parameters): the only
+    terminal state is stationary, and telling it needs no more than the tau' fit does (a decay
+    of |U'| to nothing, not a value of U'), so the St minimum is the tau' one.
+    """
+    needed_tau = minimum_samples_per_stroke(beta_linear, TAU_TOLERANCE)
+    needed_st = (minimum_samples_per_stroke(beta_flight, STROUHAL_TOLERANCE) if can_fly
+                 else needed_tau)
+    return SamplingVerdict(float(samples_per_stroke), needed_st, needed_tau)
 
 
 def nominal_samples_per_stroke(t_prime, publish_rate_hz=None, frequency=None):

@@ -445,10 +445,10 @@ def analyze_segment(trace, segment, t_origin=0.0):
     tau_model, model = predict(p, start_speed)
     branch = model.branch
     c = p.constants()
-    beta_linear, beta_flight = surge_ratios(
-        m, a, r, c, tuple(b.speed_at_stroke_start for b in model.all_branches if b.stable))
+    stable = tuple(b.speed_at_stroke_start for b in model.all_branches if b.stable)
+    beta_linear, beta_flight = surge_ratios(m, a, r, c, stable)
     verdict = judge_sampling(nominal_samples_per_stroke(
-        t, p.values.get('publish_rate_hz'), f), beta_linear, beta_flight)
+        t, p.values.get('publish_rate_hz'), f), beta_linear, beta_flight, bool(stable))
     strokes = half_stroke_averages(t, x, vx, y, vy, t_from=t_from,
                                    max_gap=1.0 / verdict.needed_strouhal)
     fit_strokes = strokes if verdict.needed_tau == verdict.needed_strouhal else \

@@ -55,7 +55,7 @@ def draw(path, seed):
     for run in range(1, int(rng.integers(1, 3)) + 1):
         rig = ip.InProcessRig(writer, _start_values(rng), wall_s=wall + 0.3, run=run,
                               truth=truth)
-        rig.advance(float(rng.uniform(15, 45)))
+        rig.advance(float(rng.uniform(25, 60)))
         for _ in range(int(rng.integers(1, 4))):
             kind = rng.choice(['re_f', 'amplitude', 'mass', 'reset', 'pause', 'rate', 'pair',
                                'holes'])
@@ -79,7 +79,7 @@ def draw(path, seed):
             else:
                 start = int(rng.integers(5, 100))
                 skip = set(range(start, start + int(rng.integers(1, 6))))
-            rig.advance(float(rng.uniform(12, 45)), skip=skip)
+            rig.advance(float(rng.uniform(15, 55)), skip=skip)
         rig.stop()
         missing[run] = rig.missing
         wall = rig.wall_s
@@ -138,4 +138,4 @@ def test_the_draws_answered_numbers():
     if answered['seeds'] < len(SEEDS):
         pytest.skip('runs only after every draw above')
     print('cross-check answered:', answered)
-    assert answered['st'] >= 5 and answered['tau'] >= 5 and answered['stationary'] >= 1, answered
+    assert answered['st'] >= 6 and answered['tau'] >= 5 and answered['stationary'] >= 1, answered

@@ -360,3 +360,52 @@ def test_a_hole_at_a_boundary_is_left_out_not_bridged(tmp_path, capsys):
     (row,) = _analyze_json(path, capsys)[0]['segments']
     assert row['unmeasured_half_strokes'] >= 1
     assert row['strouhal'] == pytest.approx(_st(1, 1, 1e4), rel=0.01)
+
+
+def test_unknown_node_is_one_line_exit_2(restarted, capsys):
+    code = cli.main(['analyze', str(restarted), '--node', '/nobody', '--no-figures', '-q'])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1
+    assert '--node /nobody' in err[0] and '/flapping_sim' in err[0]
+
+
+# --- issue 11.5: a figure is written completely or not at all --------------------------------------
+def test_figure_write_error_leaves_nothing(restarted, tmp_path, capsys, monkeypatch):
+    import errno
+
+    import matplotlib.figure
+    real = matplotlib.figure.Figure.savefig
+
+    def full_disk(self, target, **options):
+        real(self, target, **options)      # the bytes go out, then the disk is full
+        raise OSError(errno.ENOSPC, 'No space left on device')
+
+    monkeypatch.setattr(matplotlib.figure.Figure, 'savefig', full_disk)
+    out_dir = tmp_path / 'figures'
+    code = cli.main(['analyze', str(restarted), '--out-dir', str(out_dir), '--curve-points', '0',
+                     '-q'])
+    out = capsys.readouterr()
+    assert code == 1
+    assert 'St' in out.out and 'run 2' in out.out            # the results were printed
+    (line,) = out.err.strip().splitlines()
+    assert 'velocity.png' in line and 'No space left on device' in line
+    assert list(out_dir.iterdir()) == []                     # no 0-byte figure, no temporary
+
+
+def test_paper_figures_are_saved_atomically(tmp_path, monkeypatch):
+    import errno
+
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    from flapping_ros import paper_figures
+    figure = plt.figure()
+    target = tmp_path / 'fig.png'
+    target.write_bytes(b'old complete figure')
+    monkeypatch.setattr(type(figure), 'savefig',
+                        lambda self, *a, **k: (_ for _ in ()).throw(OSError(errno.EIO, 'I/O')))
+    with pytest.raises(FlappingInputError, match='fig.png'):
+        paper_figures._save(figure, target)
+    assert target.read_bytes() == b'old complete figure'
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['fig.png']
