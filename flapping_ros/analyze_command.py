@@ -79,6 +79,8 @@ def run_lines(analysis):
             lines.append(f'  missing stamps (counted by analyze on the publish grid): '
                          f'{run.analysis_missing_stamps}'
                          + (f' in {len(run.holes)} gap(s): {spans}{more}' if run.holes else ''))
+        elif run.grid_note:
+            lines.append(f'  missing stamps: not counted by analyze ({run.grid_note})')
         if run.rig_missing_stamps is not None:
             lines.append(f'  missing stamps (counted by the rig): {run.rig_missing_stamps} since '
                          f'the node started, {run.rig_missing_in_window} while recorded')

@@ -39,6 +39,7 @@ class RunResult:
     holes: list                           # (last stamp before, first after) [s]
     missing_agree: bool | None            # None when one of the counts is unknown
     notes: list
+    grid_note: str = ''                   # why analyze could not count, if it could not
 
     def as_dict(self):
         return dataclasses.asdict(self)
@@ -61,29 +62,35 @@ def _period_at(trace, stamps):
 
 
 def grid_count(trace):
-    """(missing, holes) on the run's publish grid, or (None, []) if the rate is unknown.
+    """(missing, holes, why not) on the run's publish grid, or (None, []) if the grid is unknown.
 
     A gap across a change of publish_rate_hz is judged with the longer of the two periods.
+    Unknown: no publish_rate_hz recorded, or the stamps are not on its grid (older rigs).
     """
     t = trace.time
     if len(t) < 2 or not trace.parameters:
-        return None, []
+        return None, [], 'fewer than two samples'
     before = _period_at(trace, t[:-1])
     after = _period_at(trace, t[1:])
     if any(p is None for p in before) or any(p is None for p in after):
-        return None, []
+        return None, [], 'no publish_rate_hz in rig/parameters'
     period = np.maximum(np.array(before), np.array(after))
     gaps = np.diff(t) / period
+    # Older rigs paced publish_rate_hz in wall time: then the stamps are not on that grid and
+    # nothing can be counted (the median interval, robust to holes, tells).
+    if not abs(float(np.median(gaps)) - 1.0) < 0.01:
+        return None, [], (f'the stamps are {float(np.median(gaps)):.4g} publish periods apart, '
+                          'not on the 1/publish_rate_hz grid of simulation time (an older rig)')
     missing, holes = 0, []
     for i in np.nonzero(gaps > 1.5)[0]:
         missing += int(round(gaps[i])) - 1
         holes.append((float(t[i]), float(t[i + 1])))
-    return missing, holes
+    return missing, holes, ''
 
 
 def run_result(trace):
     """The RunResult of one RigTrace (one run)."""
-    missing, holes = grid_count(trace)
+    missing, holes, why = grid_count(trace)
     counts = [(s, _int(v.get('missing_stamps'))) for s, v in trace.diagnostics]
     counts = [(s, n) for s, n in counts if n is not None]
     rig_total = rig_window = ours_window = window = agree = None
@@ -98,7 +105,7 @@ def run_result(trace):
     return RunResult(trace.namespace, trace.run, trace.node, trace.label, trace.cause,
                      trace.first_wall_ns, trace.publisher_gid, float(trace.time[0]),
                      float(trace.time[-1]), int(len(trace.time)), rig_total, rig_window,
-                     missing, ours_window, window, holes, agree, list(trace.notes))
+                     missing, ours_window, window, holes, agree, list(trace.notes), why)
 
 
 def _holes_missing(trace, hole):

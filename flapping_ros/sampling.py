@@ -142,10 +142,12 @@ def judge_sampling(samples_per_stroke, beta_linear, beta_flight, can_fly=True):
     return SamplingVerdict(float(samples_per_stroke), needed_st, needed_tau)
 
 
-def nominal_samples_per_stroke(t_prime, publish_rate_hz=None, frequency=None):
-    """Samples per stroke: publish_rate_hz / frequency if known, else 1 / median gap in t'."""
-    if publish_rate_hz and frequency:
-        return float(publish_rate_hz) / float(frequency)
+def nominal_samples_per_stroke(t_prime):
+    """Samples per stroke as recorded: 1 / the median interval between samples in t'.
+
+    The median, so that holes (skipped stamps) do not lower it; the recorded data, not
+    publish_rate_hz, because older rigs took that rate in wall time, not simulation time.
+    """
     gaps = np.diff(np.asarray(t_prime, dtype=float))
     gaps = gaps[gaps > 0]
     return 1.0 / float(np.median(gaps)) if len(gaps) else 0.0

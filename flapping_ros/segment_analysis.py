@@ -447,8 +447,8 @@ def analyze_segment(trace, segment, t_origin=0.0):
     c = p.constants()
     stable = tuple(b.speed_at_stroke_start for b in model.all_branches if b.stable)
     beta_linear, beta_flight = surge_ratios(m, a, r, c, stable)
-    verdict = judge_sampling(nominal_samples_per_stroke(
-        t, p.values.get('publish_rate_hz'), f), beta_linear, beta_flight, bool(stable))
+    verdict = judge_sampling(nominal_samples_per_stroke(t), beta_linear, beta_flight,
+                             bool(stable))
     strokes = half_stroke_averages(t, x, vx, y, vy, t_from=t_from,
                                    max_gap=1.0 / verdict.needed_strouhal)
     fit_strokes = strokes if verdict.needed_tau == verdict.needed_strouhal else \
