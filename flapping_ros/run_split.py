@@ -100,11 +100,18 @@ def split_pieces(rows, gid):
 
 
 def _continues(pieces):
-    """Index pairs (i, j) where piece j's stamps continue piece i's across other pieces."""
+    """(i, j) where piece j's stamps continue an earlier piece i across another one, or None.
+
+    A restart starts again from a small stamp, below where every earlier piece ended; pieces
+    of two interleaved publishers pick up where an earlier piece of the same one stopped.
+    """
+    lowest, where = None, None      # the lowest last stamp among pieces 0 .. j-2
     for j in range(2, len(pieces)):
-        for i in range(j - 1):
-            if pieces[j].rows[0, 0] > pieces[i].rows[-1, 0]:
-                return i, j
+        last = pieces[j - 2].rows[-1, 0]
+        if lowest is None or last < lowest:
+            lowest, where = last, j - 2
+        if pieces[j].rows[0, 0] > lowest:
+            return where, j
     return None
 
 
@@ -197,21 +204,24 @@ def build_runs(namespace, odom_topic, odom_rows, events, diagnostics, node=None)
     pieces.sort(key=lambda p: p.first_log)
     piece_nodes = [_nodes_of(event_runs, p) for p in pieces]
     # Publishers whose messages overlap in wall time: refuse, or keep --node's.
-    for i in range(len(pieces)):
-        for j in range(i + 1, len(pieces)):
-            if pieces[j].first_log < pieces[i].last_log:
-                names = sorted(piece_nodes[i] | piece_nodes[j]) or sorted(
-                    {r.node for r in event_runs})
-                if node is None:
-                    raise FlappingInputError(
-                        f'{odom_topic}: two publishers interleave (nodes: '
-                        f'{", ".join(names) or "unknown"}); choose one rig with --node NAME')
-                if not (piece_nodes[i] and piece_nodes[j]) or (
-                        node in piece_nodes[i] and node in piece_nodes[j]):
-                    raise FlappingInputError(
-                        f'{odom_topic}: two publishers interleave and --node {node} cannot '
-                        'tell them apart (same node name, or no publisher GIDs to tie odom to '
-                        'a node)')
+    latest = None                   # the piece ending last among those before j
+    for j in range(1, len(pieces)):
+        if latest is None or pieces[j - 1].last_log > pieces[latest].last_log:
+            latest = j - 1
+        i = latest
+        if pieces[j].first_log < pieces[i].last_log:
+            names = sorted(piece_nodes[i] | piece_nodes[j]) or sorted(
+                {r.node for r in event_runs})
+            if node is None:
+                raise FlappingInputError(
+                    f'{odom_topic}: two publishers interleave (nodes: '
+                    f'{", ".join(names) or "unknown"}); choose one rig with --node NAME')
+            if not (piece_nodes[i] and piece_nodes[j]) or (
+                    node in piece_nodes[i] and node in piece_nodes[j]):
+                raise FlappingInputError(
+                    f'{odom_topic}: two publishers interleave and --node {node} cannot '
+                    'tell them apart (same node name, or no publisher GIDs to tie odom to '
+                    'a node)')
     if node is not None:
         if not any(r.node == node for r in event_runs):
             known = ', '.join(sorted({r.node for r in event_runs})) or 'none'

@@ -2,8 +2,11 @@
 
 No ROS import: works on any machine with numpy/scipy and the bag (see bag_format, cdr_reader).
 
+0. The recording is split into runs (one start of one rig, one publisher: run_split,
+   rig_traces); each run is analysed on its own.
 1. The rig's ``rig/parameters`` events (the complete parameter set, stamped with the simulation
-   time it took effect) split the recording into segments of constant physics.
+   time it took effect; events at one stamp are one combination) split a run into segments of
+   constant physics, each from its first recorded sample.
 2. ``odom`` gives x, z and their velocities at the simulation's time stamps; they are made
    dimensionless with the segment's rig dimensions (t' = t f, x' = x/l, v' = v/(l f)).
 3. The heave phase theta = 2 pi t' + phi comes from the data (z and v_z), so half strokes are
@@ -18,6 +21,9 @@ No ROS import: works on any machine with numpy/scipy and the bag (see bag_format
 5. Terminal state: settled when the last half-stroke averages agree and a geometric
    extrapolation of their approach leaves less than SETTLE_TOLERANCE to go; then St = 2A/|U'|
    and Re_U = Re_f |U'|/A (paper section 3), or stationary when U' has decayed to nothing.
+   Not settled: no St (the last value as last_strouhal). Below the samples per stroke the
+   method needs (sampling: derived from the Hermite error bound) there is no St or tau', and a
+   half stroke whose boundary falls in a longer sample interval is left out, not bridged.
 6. Predictions for the same M, A, Re_f and constants: stability.tau_prime and
    return_map.terminal_state started from the segment's own initial speed.
 """
