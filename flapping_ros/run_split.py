@@ -275,10 +275,10 @@ def build_runs(namespace, odom_topic, odom_rows, events, diagnostics, node=None)
         diag = sorted(diagnostic_owner.get(i, []), key=lambda d: d[0])
         if not runs:
             cause = 'first'
-        elif piece.gid is not None and piece.gid != runs[-1].publisher_gid:
-            cause = 'new publisher'
+        elif piece.rows[0, 0] < runs[-1].rows[-1, 0] or piece.gid is None:
+            cause = 'restart'           # the simulation clock went back: a new start
         else:
-            cause = 'restart'
+            cause = 'new publisher'
         runs.append(Run(namespace, len(runs) + 1, owner, piece.gid, int(piece.rows[0, 5]),
                         cause, piece.rows, event_list, diag, notes))
     return runs

@@ -409,3 +409,20 @@ def test_paper_figures_are_saved_atomically(tmp_path, monkeypatch):
         paper_figures._save(figure, target)
     assert target.read_bytes() == b'old complete figure'
     assert sorted(p.name for p in tmp_path.iterdir()) == ['fig.png']
+
+
+def test_restart_with_publisher_gids(tmp_path):
+    # Contract 2: a restarted rig is a new DDS participant, so every publisher has a new GID.
+    from flapping_ros.rig_traces import read_rig_traces
+    paths = [tmp_path / 'a', tmp_path / 'b']
+    for where, v, wall in ((paths[0], ip.values(), 0.0),
+                           (paths[1], ip.values(re_f=300.0, amplitude=0.5), 4.0)):
+        writer = ip.open_bag(where)
+        ip.InProcessRig(writer, v, wall_s=wall).advance(60)
+        writer.close()
+    one, two = read_rig_traces(MergedBag(paths, ['0f' * 12, 'a1' * 12]))
+    assert (one.run, one.cause, two.run, two.cause) == (1, 'first', 2, 'restart')
+    assert one.publisher_gid != two.publisher_gid and one.node == two.node == '/flapping_sim'
+    assert [p.re_f for p in one.parameters] == [1e4]
+    assert [(p.re_f, p.amplitude) for p in two.parameters] == [(300.0, 0.5)]
+    assert one.first_wall_ns < two.first_wall_ns
