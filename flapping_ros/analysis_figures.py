@@ -24,8 +24,14 @@ def _pyplot():
     return plt
 
 
-def _label(result):
-    return f'{result.index}: Re$_f$={result.re_f:g}, A={result.amplitude:g}, M={result.mass:g}'
+def _several_runs(analysis):
+    return len({(r.rig, r.run) for r in analysis.results}) > len({r.rig for r in analysis.results})
+
+
+def _label(result, runs=False):
+    """'segment: parameters', as 'run N.segment' when the recording holds several runs."""
+    index = f'run {result.run}.{result.index}' if runs else f'{result.index}'
+    return f'{index}: Re$_f$={result.re_f:g}, A={result.amplitude:g}, M={result.mass:g}'
 
 
 def velocity_figure(analysis, path, max_points=20000):
@@ -38,7 +44,8 @@ def velocity_figure(analysis, path, max_points=20000):
         step = max(1, len(data.t) // max(1, max_points // max(1, len(analysis.segments))))
         axis.plot(data.t[::step], data.vx[::step], color=color, lw=0.6, alpha=0.6)
         axis.plot(data.strokes.midpoints, data.strokes.mean_speed, '.', color=color, ms=2.5,
-                  label=_label(result) + ('' if result.settled else ' (not settled)'))
+                  label=_label(result, _several_runs(analysis))
+                  + ('' if result.settled else ' (not settled)'))
         axis.axvspan(result.t_start, result.t_end, color=color, alpha=0.08, lw=0)
         axis.axvline(result.t_start, color='0.5', lw=0.6, ls=':')
     axis.set_xlabel("t' = t f (flapping periods)")
@@ -63,7 +70,7 @@ def early_growth_figure(analysis, path):
         speed = np.abs(data.strokes.mean_speed)
         good = np.isfinite(speed) & (speed > 0)
         axis.semilogy(data.strokes.midpoints[good], speed[good], '.', color=color, ms=3,
-                      label=_label(result))
+                      label=_label(result, _several_runs(analysis)))
         fit = data.fit
         if fit.tau_prime is not None and math.isfinite(fit.tau_prime):
             tt = np.linspace(fit.t_from, fit.t_to, 50)
@@ -124,7 +131,8 @@ def strouhal_figure(analysis, path, progress=None, curve_points=CURVE_POINTS):
     for data in flights:
         r = data.result
         axis.semilogx([r.re_f], [r.strouhal], 'o', color='k', ms=6)
-        axis.annotate(str(r.index), (r.re_f, r.strouhal), fontsize=7, xytext=(4, 4),
+        axis.annotate(f'{r.run}.{r.index}' if _several_runs(analysis) else str(r.index),
+                      (r.re_f, r.strouhal), fontsize=7, xytext=(4, 4),
                       textcoords='offset points')
         if r.model_strouhal is not None and math.isfinite(r.model_strouhal):
             axis.semilogx([r.re_f], [r.model_strouhal], 'x', color='C3', ms=8)
