@@ -101,7 +101,8 @@ def table_lines(analysis):
              f"{len(analysis.segments)} segment(s)"]
     lines.extend(run_lines(analysis))
     header = (f"{'rig':<8} {'run':>3} {'seg':>3} {'t_from':>8} {'t_to':>8} {'Re_f':>8} "
-              f"{'A':>6} {'M':>6} {'tau_fit':>8} {'tau_model':>9} {'St':>10} {'St_model':>10} {'dSt':>7} "
+              f"{'A':>6} {'M':>6} {'tau_fit':>8} {'tau_model':>9} {'St':>10} {'St_model':>10} "
+              f"{'dSt':>7} "
               f"{'Re_U':>9} {'Re_U_model':>10}  state")
     lines.append(header)
     lines.append('-' * len(header))

@@ -284,5 +284,6 @@ def build_runs(namespace, odom_topic, odom_rows, events, diagnostics, node=None)
     return runs
 
 
-__all__ = ['EventRun', 'NodeNotInRig', 'OdomPiece', 'Run', 'build_runs', 'merge_same_stamp', 'participant',
+__all__ = ['EventRun', 'NodeNotInRig', 'OdomPiece', 'Run', 'build_runs', 'merge_same_stamp',
+           'participant',
            'split_event_runs', 'split_pieces']

@@ -23,7 +23,8 @@ QOS = {'history': 'unknown', 'depth': 0, 'reliability': 'reliable', 'durability'
        'lifespan': {'sec': 9223372036, 'nsec': 854775807}, 'liveliness': 'automatic',
        'liveliness_lease_duration': {'sec': 9223372036, 'nsec': 854775807},
        'avoid_ros_namespace_conventions': False}
-TOPICS = (('odom', 'nav_msgs/msg/Odometry'), ('rig/parameters', 'rcl_interfaces/msg/ParameterEvent'),
+TOPICS = (('odom', 'nav_msgs/msg/Odometry'),
+          ('rig/parameters', 'rcl_interfaces/msg/ParameterEvent'),
           ('diagnostics', 'diagnostic_msgs/msg/DiagnosticArray'))
 
 
@@ -124,13 +125,14 @@ class InProcessRig:
         now = self.rig.stamp_ns() * 1e-9
         if self.truth and self.truth[-1].run == self.run and self.truth[-1].end_s is None:
             self.truth[-1].end_s = now
+        at_stroke_start = self.rig.steps % self.rig.steps_per_period == 0
         self.truth.append(Stretch(self.run, now, e['mass'], e['amplitude'], e['re_f'], cause,
-                                  self.rig._stepper.vx if self.rig.steps % self.rig.steps_per_period == 0 else None))
+                                  self.rig.sample().vx if at_stroke_start else None))
 
     def _note_stroke_start(self):
         last = self.truth[-1]
         if last.run == self.run and last.v_at_stroke_start is None:
-            last.v_at_stroke_start = self.rig._stepper.vx
+            last.v_at_stroke_start = self.rig.sample().vx
 
     # --- driving -------------------------------------------------------------------------
     @property

@@ -169,7 +169,7 @@ def test_same_named_rigs_are_refused(tmp_path):
         read_rig_traces(MergedBag([a, tmp_path / 'same_c'], [None, None]))
 
 
-# --- 12.2: sampling --------------------------------------------------------------------------------
+# --- 12.2: sampling ------------------------------------------------------------------------------
 def test_minimum_samples_per_stroke_follows_the_error_bound():
     # (4 pi)^3 beta n^-4 / 96 = tolerance at the minimum (module docstring), Nyquist floor 5.
     assert minimum_samples_per_stroke(0.036, 2e-3) == 5
@@ -307,7 +307,7 @@ def test_one_call_is_one_combination(tmp_path, capsys):
     assert all(r['t_end'] > r['t_start'] for r in rows)
 
 
-# --- issue 11: missing stamps ---------------------------------------------------------------------
+# --- issue 11: missing stamps --------------------------------------------------------------------
 def _holes(path, lose=(), keys=True):
     writer = ip.open_bag(path)
     rig = ip.InProcessRig(writer, ip.values(publish_rate_hz=50.0), diagnostics_keys=keys)
@@ -369,7 +369,7 @@ def test_unknown_node_is_one_line_exit_2(restarted, capsys):
     assert '--node /nobody' in err[0] and '/flapping_sim' in err[0]
 
 
-# --- issue 11.5: a figure is written completely or not at all --------------------------------------
+# --- issue 11.5: a figure is written completely or not at all ------------------------------------
 def test_figure_write_error_leaves_nothing(restarted, tmp_path, capsys, monkeypatch):
     import errno
 
