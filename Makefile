@@ -5,13 +5,15 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
+# Fast DDS: shared memory and UDP on 127.0.0.1 only (README, "Network").
+export FASTRTPS_DEFAULT_PROFILES_FILE := $(abspath config/fastdds_localhost.xml)
 export AMENT_PREFIX_PATH := $(abspath $(VENV))$(if $(AMENT_PREFIX_PATH),:$(AMENT_PREFIX_PATH),)
 export PYTHONUNBUFFERED := 1
 export MPLBACKEND := Agg
 
 STAMP := $(VENV)/.installed
 
-.PHONY: setup demo sim test bench paper clean
+.PHONY: setup demo sim test bench paper clean shm-clean
 
 setup: $(STAMP)
 
@@ -43,6 +45,10 @@ bench: $(STAMP)
 # The paper's figures, tables and the bifurcation analysis (PNG, CSV, JSON in out/paper).
 paper: $(STAMP)
 	$(BIN)/flapping-ros paper --out out/paper
+
+# Remove the Fast DDS shared-memory files in /dev/shm whose owner process is dead.
+shm-clean: $(STAMP)
+	$(BIN)/python -m flapping_ros.shm_cleanup
 
 clean:
 	rm -rf $(VENV) build install log out

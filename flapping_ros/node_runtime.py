@@ -4,6 +4,8 @@
   script does not forward signals to its child, so the node must handle both itself).
 * Its own options are separated from ``--ros-args ...`` as rcl does, with a one-line error
   for ROS arguments that rcl refuses.
+* Before DDS starts, the shared-memory files that dead Fast DDS processes (SIGKILL) left in
+  /dev/shm are removed (:mod:`flapping_ros.shm_cleanup`: only files no live process holds).
 """
 import contextlib
 import signal
@@ -43,6 +45,9 @@ def init_context(prog, argv):
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
+    from .shm_cleanup import remove_stale_files
+
+    remove_stale_files()
     context = rclpy.Context()
     try:
         rclpy.init(args=[prog, *argv], context=context,

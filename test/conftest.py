@@ -11,8 +11,14 @@ import time
 
 import pytest
 
-# Everything the tests start keeps DDS discovery on loopback / shared memory.
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+#: The Fast DDS profile every process of the tests uses: shared memory and UDP on 127.0.0.1.
+FASTDDS_PROFILE = os.path.join(REPO, 'config', 'fastdds_localhost.xml')
+assert os.path.isfile(FASTDDS_PROFILE), f'missing {FASTDDS_PROFILE}'
+
+# Everything the tests start (and rclpy in this process) keeps DDS on loopback / shared memory.
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = FASTDDS_PROFILE
 os.environ.setdefault('MPLBACKEND', 'Agg')
 _venv = os.path.dirname(os.path.dirname(sys.executable))
 if _venv not in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
@@ -117,6 +123,7 @@ def ros_env(ros_domain):
     env = dict(os.environ)
     env['ROS_DOMAIN_ID'] = str(ros_domain)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['FASTRTPS_DEFAULT_PROFILES_FILE'] = FASTDDS_PROFILE
     env['PYTHONUNBUFFERED'] = '1'
     env['RCUTILS_LOGGING_BUFFERED_STREAM'] = '0'
     return env
@@ -140,9 +147,6 @@ def launch(ros_env):
 def venv_bin(name):
     """Path of a console script installed next to this Python (the project's venv)."""
     return os.path.join(os.path.dirname(sys.executable), name)
-
-
-REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 @pytest.fixture(scope='session')
