@@ -5,8 +5,14 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
-# Fast DDS: shared memory and UDP on 127.0.0.1 only (README, "Network").
-export FASTRTPS_DEFAULT_PROFILES_FILE := $(abspath config/fastdds_localhost.xml)
+# Fast DDS: shared memory and UDP on 127.0.0.1 only (README, "Network"). To use the network:
+#   make sim ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET FASTDDS_PROFILE=
+FASTDDS_PROFILE ?= $(abspath config/fastdds_localhost.xml)
+ifneq ($(FASTDDS_PROFILE),)
+export FASTRTPS_DEFAULT_PROFILES_FILE := $(FASTDDS_PROFILE)
+else
+unexport FASTRTPS_DEFAULT_PROFILES_FILE
+endif
 export AMENT_PREFIX_PATH := $(abspath $(VENV))$(if $(AMENT_PREFIX_PATH),:$(AMENT_PREFIX_PATH),)
 export PYTHONUNBUFFERED := 1
 export MPLBACKEND := Agg

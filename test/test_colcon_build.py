@@ -13,6 +13,7 @@ def test_ament_index_marker_and_package_share(colcon_install):
     assert marker.is_file()
     assert (colcon_install / 'share' / 'flapping_ros' / 'package.xml').is_file()
     assert (colcon_install / 'share' / 'flapping_ros' / 'config' / 'aero_constants.yaml').is_file()
+    assert (colcon_install / 'share' / 'flapping_ros' / 'config' / 'fastdds_localhost.xml').is_file()
 
 
 def test_executables_installed_where_ros2_run_looks(colcon_install):
