@@ -15,7 +15,8 @@ from the topic's first to its last stamp; the soak has no pauses or resets), pre
 counted as missing by the rig (``missing_stamps`` of the diagnostics recorded in the same
 window; ``n/a`` if the rig does not report it), and the loss the recorder reported. Also the
 sim/wall drift (odom stamp against the recorder's receive time, median of the first and of the
-last 10 s), and the RSS of both processes (VmRSS sampled every 5 s: start, end, slope).
+last 10 s), the RSS of both processes (VmRSS sampled every 5 s: start, end, slope), and what
+``flapping-ros analyze`` says about missing stamps.
 
     python benchmarks/bench_soak.py --minutes 10 [--hogs 2] [--rate 1000] [--keep DIR]
 """
@@ -129,10 +130,10 @@ def parse_report(lines):
     lost, counted = {}, None
     for line in lines:
         fields = line.split()
-        if line.startswith('  /') and len(fields) >= 4:
-            lost[fields[0]] = fields[-1]
-        elif 'missing stamps (counted by the rig):' in line:
+        if 'missing stamps (counted by the rig):' in line:
             counted = line.rsplit(':', 1)[1].strip()
+        elif line.startswith('  /') and len(fields) >= 4:
+            lost[fields[0]] = fields[-1]
     return lost, counted
 
 
@@ -325,7 +326,7 @@ def main(argv=None):
     if recorder.returncode != 0:
         print(f'bench_soak: recorder exit code {recorder.returncode}:\n'
               + '\n'.join(recorder_out.lines[-20:]), file=sys.stderr)
-    lost, report_counted = parse_report(recorder_out.lines)
+    lost, _ = parse_report(recorder_out.lines)
 
     stamps, log_times, diagnostics = read_bag(bag)
     period = 1e9 / args.rate
@@ -352,8 +353,8 @@ def main(argv=None):
     if shown:
         print('odom gaps (sim time [s], first 5): ' + ', '.join(
             f'{a / 1e9:.3f}-{b / 1e9:.3f}' for a, b in shown))
-    if report_counted is not None:
-        print(f'recorder report: missing stamps (counted by the rig): {report_counted}')
+    print('recorder report:\n' + '\n'.join(
+        line for line in recorder_out.lines if line.startswith(('record:', '  '))))
     drift, lag99 = drift_ms(stamps['/odom'], log_times['/odom'])
     print(f'sim/wall drift (odom stamp vs receive time, median of first vs last 10 s): '
           f'{drift:+.3f} ms over {wall / 60:.2f} min; p99 of the delivery lag above the '
@@ -362,6 +363,13 @@ def main(argv=None):
         samples = rss[name]
         print(f'RSS {name:<6}: start {samples[0][1]:.1f} MB, end {samples[-1][1]:.1f} MB, '
               f'slope {slope_per_minute(samples):+.3f} MB/min ({len(samples)} samples)')
+    analyze = subprocess.run([os.path.join(bindir, 'flapping-ros'), 'analyze', bag,
+                              '--no-figures', '-q'], capture_output=True, text=True,
+                             timeout=600, env=dict(os.environ, MPLBACKEND='Agg'))
+    said = [line.strip() for line in (analyze.stdout + analyze.stderr).splitlines()
+            if 'missing' in line.lower()]
+    print('flapping-ros analyze (exit {}): {}'.format(
+        analyze.returncode, '; '.join(said) if said else 'says nothing about missing stamps'))
     if args.keep:
         shutil.copytree(bag, args.keep)
         print(f'bag kept in {args.keep}')
