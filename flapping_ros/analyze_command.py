@@ -164,7 +164,7 @@ def damage_notes(bag):
     A parameter change lost in a damaged chunk cannot split the segments, so the segment
     spanning that range may mix two parameter sets. ``bag``: ``BagReader.summary()``.
     """
-    from .segment_analysis import PARAMETERS_SUFFIX
+    from .rig_traces import PARAMETERS_SUFFIX
 
     notes = []
     for damaged in bag.get('health', {}).get('damaged', []):
