@@ -12,10 +12,13 @@ QoS go into the bag. Chunks are compressed (zstd by default) and flushed to disk
 SIGINT or SIGTERM closes the bag properly; at the end a per-topic report is printed, with the
 messages lost on the way when the publisher's sequence numbers show gaps.
 """
+import errno
+import os
 import sys
 import time
 
 from .errors import FlappingInputError
+from .rcl_take import SEQUENCE_UNSUPPORTED, TakeUnavailable
 from .node_runtime import StopRequest, init_context, own_arguments, stop_on_signals
 
 DEFAULT_TOPICS = ('odom', 'wrench/lift', 'wrench/drag', 'wrench/aero', 'diagnostics',
@@ -23,6 +26,9 @@ DEFAULT_TOPICS = ('odom', 'wrench/lift', 'wrench/drag', 'wrench/aero', 'diagnost
 WAIT_TIMEOUT_NS = 50_000_000
 #: Most messages taken from one topic before looking at the others again.
 DRAIN_LIMIT = 1000
+DIAGNOSTICS_TYPE = 'diagnostic_msgs/msg/DiagnosticArray'
+#: The rig's diagnostics key counting the publish-grid stamps it skipped (sim_node).
+RIG_MISSING_KEY = 'missing_stamps'
 
 
 def build_parser(prog='record'):
@@ -58,33 +64,81 @@ def _check(args):
             f'--flush-interval must be in [0.01, 60] s, got {args.flush_interval:g}')
     if args.duration is not None and not args.duration > 0:
         raise FlappingInputError(f'--duration must be > 0 s, got {args.duration:g}')
+    if args.output is not None:
+        if not args.output.strip():
+            raise FlappingInputError('-o/--output is empty; give the bag directory to create')
+        parent = os.path.dirname(os.path.abspath(args.output))
+        if not os.path.isdir(parent):
+            raise FlappingInputError(
+                f'-o {args.output}: the directory {parent} does not exist; create it first '
+                '(the recorder does not create parents)')
+
+
+class _Publisher:
+    """One publisher of a recorded topic, known by its GID: its channel and its sequence."""
+
+    __slots__ = ('gid', 'channel', 'count', 'lost', 'first_sequence', 'last_sequence',
+                 'disordered', 'unsequenced')
+
+    def __init__(self, gid, channel):
+        self.gid, self.channel = gid, channel
+        self.count = self.lost = self.disordered = self.unsequenced = 0
+        self.first_sequence = self.last_sequence = None
+
+    def received(self, sequence):
+        """Count one message with publication sequence number ``sequence``."""
+        self.count += 1
+        if sequence == SEQUENCE_UNSUPPORTED or sequence == 0:
+            self.unsequenced += 1
+            return
+        last = self.last_sequence
+        if last is None:
+            self.first_sequence = sequence   # joined late: earlier ones are not losses
+        elif sequence > last + 1:
+            self.lost += sequence - last - 1
+        elif sequence <= last:
+            self.disordered += 1
+        self.last_sequence = sequence
 
 
 class _Topic:
-    """A recorded topic: its subscription and what it received."""
+    """A recorded topic: its subscription, its publishers and what it received."""
 
-    __slots__ = ('name', 'type', 'subscription', 'msg_type', 'count', 'lost', 'last_sequence',
-                 'publishers', 'first_time', 'last_time')
+    __slots__ = ('name', 'type', 'subscription', 'pointer', 'msg_type', 'count', 'publishers',
+                 'graph_publishers', 'first_time', 'last_time', 'diagnostics')
 
     def __init__(self, name, type_name, subscription, publishers):
         self.name, self.type, self.subscription = name, type_name, subscription
+        self.pointer = subscription.handle.pointer
         self.msg_type = subscription.msg_type
-        self.publishers = publishers
-        self.count = self.lost = 0
-        self.last_sequence = None
+        self.publishers = {}                 # GID bytes (None: not known) -> _Publisher
+        self.graph_publishers = publishers   # most publishers seen in the graph at once
+        self.count = 0
         self.first_time = self.last_time = None
+        self.diagnostics = type_name == DIAGNOSTICS_TYPE
+
+    def lost_text(self):
+        """The exact loss summed over the publishers, or 'n/a' when it cannot be exact."""
+        publishers = list(self.publishers.values())
+        if any(p.unsequenced or p.disordered for p in publishers):
+            return 'n/a'
+        if None in self.publishers and self.graph_publishers > 1:
+            return 'n/a'      # no GIDs (fallback take) and several publishers
+        return str(sum(p.lost for p in publishers))
 
 
 class Recorder:
     """Discovers topics, subscribes to them and writes every message to a BagWriter.
 
     It does not use an executor: one wait set over its subscriptions, and each ready
-    subscription is drained with ``take`` (the cheapest way rclpy offers to receive), which
-    keeps up with the rig's 1 kHz on every topic on this 2-core machine.
+    subscription is drained with rcl's take of serialized messages (through ctypes, see
+    rcl_take: it gives the publisher's GID, which rclpy's take does not), which keeps up with
+    the rig's 1 kHz on every topic on this 2-core machine. Each (topic, publisher GID) is one
+    channel of the bag; losses are gaps in each publisher's publication sequence numbers.
     """
 
     def __init__(self, node, writer, topics, record_all=False, flush_interval=0.5,
-                 duration=None):
+                 duration=None, taker=None):
         self.node = node
         self.writer = writer
         self.requested = list(topics)   # fully qualified (node.resolve_topic_name)
@@ -95,9 +149,13 @@ class Recorder:
         self.skipped = set()
         self.stop_requested = False
         self.first_message = None
+        self.write_error = None
+        self.rigs = {}                  # diagnostics status name -> {key: value}
         self._wait_set = None
         self._wait_size = -1
         self._definitions = {}
+        self._taker = taker
+        self._diagnostics_class = None
 
     # -- discovery --
     def discover(self):
@@ -149,28 +207,93 @@ class Recorder:
                                            for n in self.requested)
 
     # -- receiving --
+    def _new_publisher(self, topic, gid):
+        """A publisher seen for the first time (also one that appeared after subscribing)."""
+        from .rcl_take import gid_hex
+
+        if gid is None:
+            channel = self.writer.add_publisher(topic.name, None)
+        else:
+            channel = self.writer.add_publisher(topic.name, gid_hex(gid))
+        publisher = topic.publishers[gid] = _Publisher(gid, channel)
+        topic.graph_publishers = max(topic.graph_publishers, len(topic.publishers))
+        return publisher
+
     def _drain(self, topic):
+        if self._taker is None:
+            return self._drain_rclpy(topic)
+        take = self._taker
+        pointer = topic.pointer
+        publishers = topic.publishers
+        write = self.writer.write_to
+        for _ in range(DRAIN_LIMIT):  # then the other topics get their turn
+            try:
+                taken = take(pointer)
+            except TakeUnavailable as error:
+                self._give_up_ctypes(error)
+                return
+            if taken is None:
+                return
+            data, source, received, sequence, gid = taken
+            publisher = publishers.get(gid)
+            if publisher is None:
+                publisher = self._new_publisher(topic, gid)
+            write(publisher.channel, data, received, source, sequence)
+            publisher.received(sequence)
+            self._received(topic, data, received)
+
+    def _drain_rclpy(self, topic):
+        """rclpy's take: no publisher GID (one channel per topic)."""
         take = topic.subscription.handle.take_message
         msg_type = topic.msg_type
-        write = self.writer.write
-        name = topic.name
-        for _ in range(DRAIN_LIMIT):  # then the other topics get their turn
+        publisher = topic.publishers.get(None)
+        if publisher is None:
+            publisher = self._new_publisher(topic, None)
+        write = self.writer.write_to
+        for _ in range(DRAIN_LIMIT):
             taken = take(msg_type, True)
             if taken is None:
                 return
             data, info = taken
             received = info['received_timestamp']
-            sequence = info.get('publication_sequence_number') or 0
-            write(name, data, received, info['source_timestamp'], sequence)
-            if topic.last_sequence is not None and sequence > topic.last_sequence + 1:
-                topic.lost += sequence - topic.last_sequence - 1
-            topic.last_sequence = sequence
-            topic.count += 1
-            if topic.first_time is None:
-                topic.first_time = received
-                if self.first_message is None:
-                    self.first_message = time.monotonic()
-            topic.last_time = received
+            sequence = info.get('publication_sequence_number')
+            sequence = SEQUENCE_UNSUPPORTED if sequence is None else sequence
+            write(publisher.channel, data, received, info['source_timestamp'], sequence)
+            publisher.received(sequence)
+            self._received(topic, data, received)
+
+    def _give_up_ctypes(self, error):
+        self.node.get_logger().error(
+            f'taking messages with their publisher GID failed ({error}); going on with '
+            'rclpy\'s take: one channel per topic, and no loss count for topics with several '
+            'publishers; one message was taken and dropped')
+        self._taker = None
+
+    def _received(self, topic, data, received):
+        topic.count += 1
+        if topic.first_time is None:
+            topic.first_time = received
+            if self.first_message is None:
+                self.first_message = time.monotonic()
+        topic.last_time = received
+        if topic.diagnostics:
+            self._read_diagnostics(data)
+
+    def _read_diagnostics(self, data):
+        """Keep each rig's latest skipped-stamp counters (diagnostics come at a low rate)."""
+        from rclpy.serialization import deserialize_message
+
+        if self._diagnostics_class is None:
+            from diagnostic_msgs.msg import DiagnosticArray
+            self._diagnostics_class = DiagnosticArray
+        try:
+            message = deserialize_message(data, self._diagnostics_class)
+        except Exception:  # noqa: BLE001 - a malformed message is recorded, just not read
+            return
+        for status in message.status:
+            values = {kv.key: kv.value for kv in status.values}
+            if RIG_MISSING_KEY in values:
+                self.rigs[status.name] = values
 
     def poll(self, timeout_ns=WAIT_TIMEOUT_NS):
         """Wait up to ``timeout_ns`` for messages and write all that have arrived."""
@@ -191,11 +314,22 @@ class Recorder:
         wait_set.wait(timeout_ns)
         ready = set(wait_set.get_ready_entities('subscription'))
         for topic in topics:
-            if topic.subscription.handle.pointer in ready:
+            if topic.pointer in ready:
                 self._drain(topic)
 
     def run(self):
-        """Record until a signal, or ``duration`` after the first message."""
+        """Record until a signal, ``duration`` after the first message, or a write error.
+
+        A write error (disk full, I/O error) stops the recording: ``write_error`` holds it.
+        """
+        from .bag_format import BagWriteError
+
+        try:
+            self._run()
+        except BagWriteError as error:
+            self.write_error = error
+
+    def _run(self):
         next_discovery = next_flush = time.monotonic()
         discovery_period = 0.1
         while not self.stop_requested:
@@ -203,6 +337,9 @@ class Recorder:
             if now >= next_discovery:
                 if self.discover():
                     discovery_period = 1.0
+                for topic in self.topics.values():
+                    topic.graph_publishers = max(topic.graph_publishers,
+                                                 topic.subscription.get_publisher_count())
                 next_discovery = now + discovery_period
             if now >= next_flush:
                 self.writer.flush()
@@ -216,6 +353,7 @@ class Recorder:
 
     # -- report --
     def report_lines(self):
+        """The per-topic report: messages in the bag, rate, messages lost per publisher."""
         writer = self.writer
         lines = [f'record: wrote {writer.directory} ({writer.message_count} messages'
                  f'{self._size_text()})']
@@ -227,13 +365,31 @@ class Recorder:
             rate = ''
             if topic.count > 1 and topic.last_time > topic.first_time:
                 rate = f'{(topic.count - 1) / ((topic.last_time - topic.first_time) / 1e9):.1f}'
-            lost = str(topic.lost) if topic.publishers == 1 else 'n/a'
+            info = writer.topics.get(topic.name)
+            stored = info.message_count if info is not None else 0
             lines.append(f'  {topic.name:<{width}}  {topic.type:<{type_width}}  '
-                         f'{topic.count:>9}  {rate:>9}  {lost:>5}')
+                         f'{stored:>9}  {rate:>9}  {topic.lost_text():>5}')
+            if len(topic.publishers) > 1:
+                for publisher in topic.publishers.values():
+                    gid = publisher.channel.publisher_gid or 'unknown'
+                    lost = 'n/a' if publisher.unsequenced or publisher.disordered \
+                        else publisher.lost
+                    lines.append(f'    publisher {gid}: {publisher.channel.written} messages, '
+                                 f'lost {lost}')
         missing = [n for n in self.requested if n not in self.topics] if not self.record_all \
             else []
         if missing:
             lines.append('  never published (not recorded): ' + ', '.join(missing))
+        received = sum(t.count for t in self.topics.values())
+        if received > writer.message_count:
+            lines.append(f'  received but not in the bag (write error): '
+                         f'{received - writer.message_count} messages')
+        for name, values in sorted(self.rigs.items()):
+            line = f'  {name}: missing stamps (counted by the rig): {values[RIG_MISSING_KEY]}'
+            gap_from, gap_to = values.get('last_gap_from'), values.get('last_gap_to')
+            if gap_from not in (None, 'none') and gap_to not in (None, 'none'):
+                line += f' (last gap after t = {gap_from} s, up to t = {gap_to} s)'
+            lines.append(line)
         return lines
 
     def _size_text(self):
@@ -275,7 +431,8 @@ def _main(argv, stop):
     except FlappingInputError as error:
         report_error(prog, error)
         return 2
-    node = writer = recorder = None
+    node = writer = recorder = taker = None
+    status = 0
     try:
         node = rclpy.create_node('flapping_recorder', context=context,
                                  start_parameter_services=False)
@@ -285,9 +442,12 @@ def _main(argv, stop):
             raise FlappingInputError(f'invalid topic name ({_first_line(error)})') from None
         import mcap
         library = f'flapping_ros record {__version__} (mcap-python {mcap.__version__})'
-        writer = BagWriter(args.output or default_bag_name(), compression=args.compression,
-                           chunk_size=args.chunk_size, library=library)
-        recorder = Recorder(node, writer, topics, args.all, args.flush_interval, args.duration)
+        writer = BagWriter(default_bag_name() if args.output is None else args.output,
+                           compression=args.compression, chunk_size=args.chunk_size,
+                           library=library)
+        taker = _make_taker(node)
+        recorder = Recorder(node, writer, topics, args.all, args.flush_interval, args.duration,
+                            taker=taker)
         stop.attach(recorder)
         node.get_logger().info(
             f'recording to {writer.directory} '
@@ -295,16 +455,59 @@ def _main(argv, stop):
         recorder.run()
     except FlappingInputError as error:
         report_error(prog, error)
-        return 2
+        status = 2
     finally:
         if writer is not None:
-            writer.close()
-            if recorder is not None:
-                print('\n'.join(recorder.report_lines()), flush=True)
+            status = _close(prog, writer, recorder) or status
         if node is not None:
             node.destroy_node()
+        if taker is not None:
+            taker.close()
         context.try_shutdown()
-    return 0
+    return status
+
+
+def _make_taker(node):
+    """rcl's take with the publisher GID (rcl_take), or None (then rclpy's take) with a WARN."""
+    from .rcl_take import SerializedTaker
+
+    try:
+        return SerializedTaker()
+    except (TakeUnavailable, OSError, AttributeError) as error:
+        node.get_logger().warning(
+            f'cannot take messages with their publisher GID ({error}); recording one channel '
+            'per topic, with no loss count for topics with several publishers')
+        return None
+
+
+def _close(prog, writer, recorder):
+    """Close the bag, print the report; after a write error one line naming it, status 1."""
+    from .bag_format import BagWriteError
+    from .cli import report_error
+
+    failure = recorder.write_error if recorder is not None else None
+    try:
+        writer.close()
+    except BagWriteError as error:
+        failure = failure or error
+        metadata_error = error
+    else:
+        metadata_error = None
+    if failure is None and writer.error is not None:
+        failure = BagWriteError(writer.path, writer.error)
+    if recorder is not None:
+        print('\n'.join(recorder.report_lines()), flush=True)
+    if failure is None:
+        return 0
+    kept = ('the bag was closed at its last complete chunk' if writer.summary_written else
+            'the bag ends at its last complete chunk, without a summary')
+    if metadata_error is not None:
+        kept += f'; metadata.yaml could not be written ({metadata_error})'
+    code = getattr(failure.error, 'errno', None)
+    code_text = f' [{errno.errorcode.get(code, code)}]' if code else ''
+    report_error(prog, f'writing stopped: {failure}{code_text}; {kept} '
+                 f'({writer.message_count} messages on disk)')
+    return 1
 
 
 if __name__ == '__main__':
