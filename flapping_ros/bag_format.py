@@ -638,13 +638,19 @@ def write_metadata_yaml(directory, metadata):
 # --- reading --------------------------------------------------------------------------------
 @dataclasses.dataclass(frozen=True)
 class RawMessage:
-    """One recorded message: topic, log (reception) and publish time [ns], CDR bytes."""
+    """One recorded message: topic, log (reception) and publish time [ns], CDR bytes.
+
+    ``sequence``: the publisher's sequence number (low 32 bits); ``channel_id``: its MCAP
+    channel; ``publisher_gid``: the publisher's GID (hex) if the recorder stored it, else None.
+    """
 
     topic: str
     log_time: int
     publish_time: int
     sequence: int
     data: bytes
+    channel_id: int = 0
+    publisher_gid: 'str | None' = None
 
 
 def _read_string(buffer, offset):
@@ -706,6 +712,7 @@ class BagReader:
         self.topics = {}
         self._schemas = {}
         self._channels = {}
+        self.channel_gids = {}     # channel id -> publisher GID (hex) or None
         self._scan_topics()
 
     # -- locating and checking the input --
@@ -832,6 +839,7 @@ class BagReader:
             metadata, _ = _read_map(body, position)
             if channel_id in self._channels:
                 return
+            self.channel_gids[channel_id] = metadata.get('publisher_gid') or None
             name, schema_encoding, text = self._schemas.get(schema_id, ('', '', ''))
             info = self.topics.get(topic)
             if info is None:
@@ -908,6 +916,7 @@ class BagReader:
             self.profile = None
             self._schemas.clear()
             self._channels.clear()
+            self.channel_gids.clear()
             self.topics.clear()
             return None
         self.complete = True
@@ -926,8 +935,10 @@ class BagReader:
                     last_log = max(last_log, log_time)
                 elif opcode in (_OP_SCHEMA, _OP_CHANNEL):
                     self._handle_definition(opcode, body)
-        for channel_id, info in self._channels.items():
-            info.message_count = counts.get(channel_id, 0)
+        for info in self.topics.values():
+            info.message_count = 0
+        for channel_id, info in self._channels.items():   # several channels per topic
+            info.message_count += counts.get(channel_id, 0)
         if self.profile is None:
             raise FlappingInputError(
                 f'{self.mcap_path}: truncated before the end of the MCAP header; nothing was '
@@ -968,7 +979,8 @@ class BagReader:
                 if info is None or (wanted is not None and info.name not in wanted):
                     continue
                 message = RawMessage(info.name, log_time, publish_time, sequence,
-                                     bytes(body[22:]))
+                                     bytes(body[22:]), channel_id,
+                                     self.channel_gids.get(channel_id))
                 if in_log_time_order:
                     counter += 1
                     heapq.heappush(pending, (log_time, counter, message))

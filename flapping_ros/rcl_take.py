@@ -20,6 +20,7 @@ seen) and freed by :meth:`SerializedTaker.close`, so taking allocates nothing pe
 the Python ``bytes`` handed back.
 """
 import ctypes
+import struct
 
 #: RMW_GID_STORAGE_SIZE in Jazzy.
 GID_SIZE = 16
@@ -120,8 +121,14 @@ class SerializedTaker:
         self._message_address = ctypes.addressof(self._message)
         self._info = _MessageInfo()
         self._info_address = ctypes.addressof(self._info)
-        self._gid_address = self._info_address + _MessageInfo.publisher_gid.offset \
-            + _Gid.data.offset
+        # One struct unpack per take reads the fields (offsets checked against ctypes' layout).
+        if (_MessageInfo.publication_sequence_number.offset, _MessageInfo.publisher_gid.offset,
+                _Gid.data.offset, _SerializedMessage.buffer_length.offset) != (16, 32, 8, 8):
+            raise TakeUnavailable('unexpected C structure layout on this platform')
+        self._info_view = memoryview(self._info).cast('B')
+        self._message_view = memoryview(self._message).cast('B')
+        self._unpack_info = struct.Struct('<qqQ8xQ16s').unpack_from
+        self._unpack_message = struct.Struct('<QQ').unpack_from
         self._open = True
 
     def __call__(self, subscription_pointer):
@@ -133,13 +140,11 @@ class SerializedTaker:
             text = self._error_string().str.decode('utf-8', 'replace')
             self._reset_error()
             raise RuntimeError(f'rcl_take_serialized_message failed ({result}: {text})')
-        info = self._info
-        if info.publisher_gid.implementation_identifier != self._identifier:
-            self._check_identifier(info.publisher_gid.implementation_identifier)
-        message = self._message
-        return (ctypes.string_at(message.buffer, message.buffer_length),
-                info.source_timestamp, info.received_timestamp,
-                info.publication_sequence_number, ctypes.string_at(self._gid_address, GID_SIZE))
+        source, received, sequence, identifier, gid = self._unpack_info(self._info_view)
+        if identifier != self._identifier:
+            self._check_identifier(identifier)
+        buffer, length = self._unpack_message(self._message_view)
+        return ctypes.string_at(buffer, length), source, received, sequence, gid
 
     def _check_identifier(self, address):
         """The GID names the rmw in use, or the layout is not the one assumed."""
