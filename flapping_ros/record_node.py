@@ -26,6 +26,8 @@ DEFAULT_TOPICS = ('odom', 'wrench/lift', 'wrench/drag', 'wrench/aero', 'diagnost
 WAIT_TIMEOUT_NS = 50_000_000
 #: Most messages taken from one topic before looking at the others again.
 DRAIN_LIMIT = 1000
+#: Longest the recorder goes on taking what has arrived once asked to stop [s].
+FINAL_DRAIN_SECONDS = 5.0
 DIAGNOSTICS_TYPE = 'diagnostic_msgs/msg/DiagnosticArray'
 #: The rig's diagnostics key counting the publish-grid stamps it skipped (sim_node).
 RIG_MISSING_KEY = 'missing_stamps'
@@ -296,13 +298,14 @@ class Recorder:
                 self.rigs[status.name] = values
 
     def poll(self, timeout_ns=WAIT_TIMEOUT_NS):
-        """Wait up to ``timeout_ns`` for messages and write all that have arrived."""
+        """Wait up to ``timeout_ns`` for messages and write those that have arrived (at most
+        DRAIN_LIMIT per topic); returns True if any topic had messages."""
         from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
         topics = list(self.topics.values())
         if not topics:
             time.sleep(timeout_ns / 1e9)
-            return
+            return False
         if self._wait_size != len(topics):
             self._wait_set = _rclpy.WaitSet(len(topics), 0, 0, 0, 0, 0,
                                             self.node.context.handle)
@@ -316,6 +319,7 @@ class Recorder:
         for topic in topics:
             if topic.pointer in ready:
                 self._drain(topic)
+        return bool(ready)
 
     def run(self):
         """Record until a signal, ``duration`` after the first message, or a write error.
@@ -348,8 +352,10 @@ class Recorder:
                     and now - self.first_message >= self.duration):
                 break
             self.poll()
-        if self.topics:
-            self.poll(0)  # what has already arrived
+        # What has already arrived, all of it (a drain takes at most DRAIN_LIMIT per topic).
+        deadline = time.monotonic() + FINAL_DRAIN_SECONDS
+        while self.topics and self.poll(0) and time.monotonic() < deadline:
+            pass
 
     # -- report --
     def report_lines(self):
