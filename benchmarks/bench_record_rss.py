@@ -19,13 +19,18 @@ import tempfile
 import time
 
 
-def rss_mb(pid):
-    """VmRSS of a process [MB] from /proc/PID/status."""
+def rss_mb(pid, key='VmRSS'):
+    """VmRSS (or RssAnon, RssFile, RssShmem) of a process [MB] from /proc/PID/status."""
     with open(f'/proc/{pid}/status') as stream:
         for line in stream:
-            if line.startswith('VmRSS:'):
+            if line.startswith(key + ':'):
                 return int(line.split()[1]) / 1024.0
     return float('nan')
+
+
+def parts(pid):
+    """RSS split: anonymous (heap), file-backed (libraries), shared memory (DDS segments)."""
+    return tuple(rss_mb(pid, key) for key in ('RssAnon', 'RssFile', 'RssShmem'))
 
 
 def slope(points):
@@ -71,11 +76,15 @@ def main():
                 break
         start = time.monotonic()
         samples = []
-        print(f'{"t [s]":>7} {"recorder [MB]":>14} {"rig [MB]":>9}', flush=True)
+        print(f'{"t [s]":>7} {"recorder [MB]":>14} {"anon":>7} {"file":>7} {"shmem":>7} '
+              f'{"rig [MB]":>9}', flush=True)
         while time.monotonic() - start < args.minutes * 60:
             t = time.monotonic() - start
             samples.append((t, rss_mb(recorder.pid), rss_mb(sim.pid)))
-            print(f'{t:7.1f} {samples[-1][1]:14.2f} {samples[-1][2]:9.2f}', flush=True)
+            anon, file_, shmem = parts(recorder.pid)
+            samples[-1] += (anon, shmem)
+            print(f'{t:7.1f} {samples[-1][1]:14.2f} {anon:7.2f} {file_:7.2f} {shmem:7.2f} '
+                  f'{samples[-1][2]:9.2f}', flush=True)
             time.sleep(args.every)
         recorder.send_signal(signal.SIGINT)
         report = recorder.communicate(timeout=60)[0]
@@ -89,9 +98,11 @@ def main():
         shutil.rmtree(work, ignore_errors=True)
     late = [s for s in samples if s[0] >= args.warmup]
     print(f'recorder RSS slope after {args.warmup:g} s: '
-          f'{slope([(t, r) for t, r, _ in late]):+.3f} MB/min '
-          f'({late[0][1]:.2f} -> {late[-1][1]:.2f} MB); rig '
-          f'{slope([(t, s) for t, _, s in late]):+.3f} MB/min')
+          f'{slope([(s[0], s[1]) for s in late]):+.3f} MB/min '
+          f'({late[0][1]:.2f} -> {late[-1][1]:.2f} MB; anonymous '
+          f'{slope([(s[0], s[3]) for s in late]):+.3f}, shared memory '
+          f'{slope([(s[0], s[4]) for s in late]):+.3f} MB/min); rig '
+          f'{slope([(s[0], s[2]) for s in late]):+.3f} MB/min')
     print('\n'.join(l for l in report.splitlines() if l.startswith(('record:', '  '))))
 
 

@@ -10,7 +10,10 @@ Each topic is subscribed as soon as a publisher appears, with the QoS its publis
 QoS go into the bag. Chunks are compressed (zstd by default) and flushed to disk at least every
 ``--flush-interval`` seconds, so a recorder killed with SIGKILL loses at most that much.
 SIGINT or SIGTERM closes the bag properly; at the end a per-topic report is printed, with the
-messages lost on the way when the publisher's sequence numbers show gaps.
+messages lost on the way: the gaps in each publisher's sequence numbers (every publisher, known
+by its GID, is one channel of the bag), and each rig's own count of skipped stamps from its
+diagnostics. A write error (disk full) closes the bag at its last complete chunk with
+metadata.yaml for what is on disk, prints the report and one line naming the error: exit 1.
 """
 import errno
 import os
