@@ -435,6 +435,8 @@ def _main(argv, stop):
     except FlappingInputError as error:
         report_error(prog, error)
         return 2
+    from .heap_limits import serve_large_blocks_by_mmap
+    serve_large_blocks_by_mmap()    # chunk-sized buffers must not fragment the heap
     try:
         context = init_context(prog, argv)
     except FlappingInputError as error:

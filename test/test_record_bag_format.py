@@ -285,3 +285,53 @@ def test_output_that_exists_is_refused(tmp_path):
         BagWriter(tmp_path / 'bag')
     with pytest.raises(bag_format.FlappingInputError, match='compression'):
         BagWriter(tmp_path / 'other', compression='gzip')
+
+
+def test_channels_per_publisher_read_back_by_every_reader(tmp_path):
+    """One channel per (topic, publisher): rosbags, mcap's seeking reader and our reader agree,
+    and the summary's chunk indexes (kept packed by the writer) point at the chunks."""
+    import struct
+
+    from mcap.reader import make_reader
+    from rclpy.serialization import serialize_message
+    from rosbags.rosbag2 import Reader
+    from std_msgs.msg import String
+
+    writer = BagWriter(tmp_path / 'bag', chunk_size=2048)
+    type_name = 'std_msgs/msg/String'
+    writer.add_topic(TopicInfo('/s', type_name, QOS, bag_format.type_description_hash(type_name),
+                               *message_definition(type_name)))
+    gids = ['0a' * 16, '0b' * 16, '0c' * 16]
+    channels = [writer.add_publisher('/s', gid) for gid in gids]
+    assert writer.add_publisher('/s', gids[0]) is channels[0]
+    written = []
+    for i in range(900):
+        k = i % 3 if i < 600 else 2          # the third publisher sends more
+        data = serialize_message(String(data=f'{k} {i}'))
+        writer.write_to(channels[k], data, 1_700_000_000_000_000_000 + i, 17 + i, i + 1)
+        written.append((gids[k], i + 1, data))
+    writer.close()
+    per_gid = {gid: sum(1 for g, _, _ in written if g == gid) for gid in gids}
+    with Reader(tmp_path / 'bag') as reader:
+        assert reader.topics['/s'].msgcount == 900
+        assert sorted(bytes(raw) for _, _, raw in reader.messages()) == sorted(
+            d for _, _, d in written)
+    with open(writer.path, 'rb') as stream:
+        reader = make_reader(stream)
+        summary = reader.get_summary()
+        got = [(c.metadata['publisher_gid'], m.sequence, m.data)
+               for _, c, m in reader.iter_messages()]
+        assert {c.metadata['publisher_gid']: summary.statistics.channel_message_counts[c.id]
+                for c in summary.channels.values()} == per_gid
+        assert len(summary.chunk_indexes) > 10
+        data = writer.path.read_bytes()
+        for index in summary.chunk_indexes:
+            opcode, length = struct.unpack_from('<BQ', data, index.chunk_start_offset)
+            assert opcode == 0x06 and 9 + length == index.chunk_length
+            for offset in index.message_index_offsets.values():
+                assert data[offset] == 0x07
+    assert sorted(got) == sorted(written)
+    ours = BagReader(tmp_path / 'bag')
+    assert ours.topics['/s'].message_count == 900
+    assert sorted((m.publisher_gid, m.sequence, m.data) for m in ours.messages()) == sorted(
+        written)
