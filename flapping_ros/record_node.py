@@ -21,8 +21,8 @@ import sys
 import time
 
 from .errors import FlappingInputError
-from .rcl_take import SEQUENCE_UNSUPPORTED, TakeUnavailable
 from .node_runtime import StopRequest, init_context, own_arguments, stop_on_signals
+from .rcl_take import SEQUENCE_UNSUPPORTED, TakeUnavailable
 
 DEFAULT_TOPICS = ('odom', 'wrench/lift', 'wrench/drag', 'wrench/aero', 'diagnostics',
                   'rig/parameters', '/clock')
