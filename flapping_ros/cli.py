@@ -24,6 +24,12 @@ COMMANDS = {
                 'St and tau\' per constant-parameter segment of a recording'),
     'paper': ('flapping_ros.paper_command', 'argparse',
               "reproduce the paper's figures and tables"),
+    'calibrate': ('flapping_ros.calibrate_command', 'argparse',
+                  'fit constants to force coefficients or free-flight speeds'),
+    'uncertainty': ('flapping_ros.uncertainty_command', 'argparse',
+                    "Monte Carlo bands of St, Re_U, tau', Re_f* and the fold"),
+    'sensitivity': ('flapping_ros.sensitivity_command', 'argparse',
+                    'local (Fig. 5) or global (--global, Sobol) sensitivity to the constants'),
 }
 
 
@@ -63,7 +69,7 @@ def main(argv=None):
     """Entry point of the ``flapping-ros`` console script."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0] in ('-h', '--help') or argv[0] not in COMMANDS:
-        lines = [f'  {name:<8} {text}' for name, (_, _, text) in COMMANDS.items()]
+        lines = [f'  {name:<11} {text}' for name, (_, _, text) in COMMANDS.items()]
         usage = 'usage: flapping-ros {' + ','.join(COMMANDS) + '} ...\n\ncommands:\n'
         stream = sys.stdout if argv and argv[0] in ('-h', '--help') else sys.stderr
         print(usage + '\n'.join(lines), file=stream)

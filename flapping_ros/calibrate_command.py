@@ -1,0 +1,76 @@
+"""Fit aerodynamic constants to force coefficients or free-flight speeds (weighted least squares).
+
+``flapping-ros calibrate coefficients DATA.csv`` (columns alpha_deg, re, c_l, c_d, optional
+sigma_c_l, sigma_c_d) or ``flapping-ros calibrate flight DATA.csv`` (columns mass, amplitude,
+re_f and u_prime or strouhal, optional sigma). Writes OUT/constants.yaml (for ``--constants``
+of every command), OUT/fit.json (for ``uncertainty --from-fit``) and OUT/residuals.png.
+"""
+import os
+import sys
+
+from .cli_options import add_constants_arguments, constants_from_args, dumps_json
+from .study_options import add_engine_arguments, engine_from_args, output_folder
+
+
+def add_arguments(parser):
+    sub = parser.add_subparsers(dest='data_kind', metavar='{coefficients,flight}')
+    sub.required = True
+    for kind, text in (('coefficients', 'measured C_L, C_D (eq. 2.4)'),
+                       ('flight', "free-flight U' or St, through the terminal-state solver")):
+        p = sub.add_parser(kind, help=f'fit to {text}', description=f'Fit constants to {text}.')
+        p.add_argument('data', metavar='DATA.csv', help='the measurements (see --help)')
+        p.add_argument('--free', default='c_l_i,c_d_pi2_hr' if kind == 'coefficients'
+                       else 'c_l_i', help='constants to fit, comma separated (others fixed at '
+                       '--constants / --set / the paper); default %(default)s')
+        p.add_argument('--bootstrap', type=int, default=0, metavar='N',
+                       help='also N bootstrap refits (seeded by --seed)')
+        p.add_argument('--out', default=os.path.join('out', 'calibrate'),
+                       help='folder for constants.yaml, fit.json, residuals.png')
+        p.add_argument('--json', action='store_true',
+                       help='print strict JSON (constants, standard_errors, correlation, free, '
+                            'residual_rms, ...)')
+        add_constants_arguments(p)
+        add_engine_arguments(p, default_workers_text='1')
+
+
+def run(args):
+    from .studies.calibration import (CoefficientProblem, FlightProblem, calibrate,
+                                      constants_yaml_text, format_report, parse_free)
+    from .studies.calibration_data import load_coefficient_csv, load_flight_csv
+    from .studies.figures import (plot_coefficient_residuals, plot_flight_residuals,
+                                  save_figure, write_text_atomic)
+
+    prior = constants_from_args(args)
+    free = parse_free(args.free)
+    if args.bootstrap < 0:
+        from .errors import FlappingInputError
+        raise FlappingInputError(f'--bootstrap must be >= 0, got {args.bootstrap}')
+    if args.data_kind == 'coefficients':
+        problem = CoefficientProblem(load_coefficient_csv(args.data))
+        options = {}
+        plot = plot_coefficient_residuals
+    else:
+        problem = FlightProblem(load_flight_csv(args.data), prior)
+        options = {'jacobian_step': 1e-4, 'diff_step': 1e-5}
+        plot = plot_flight_residuals
+    out = output_folder(args.out)
+    engine = engine_from_args(args, default_workers=1)
+    with engine:
+        result = calibrate(problem, prior, free, bootstrap=args.bootstrap, seed=args.seed,
+                           engine=engine, **options)
+    doc = result.as_json()
+    doc['data'] = os.path.abspath(args.data)
+    files = {'constants': os.path.join(out, 'constants.yaml'),
+             'fit': os.path.join(out, 'fit.json'),
+             'residuals': os.path.join(out, 'residuals.png')}
+    write_text_atomic(files['constants'], constants_yaml_text(result, args.data))
+    write_text_atomic(files['fit'], dumps_json(doc) + '\n')
+    save_figure(plot(problem, result), files['residuals'])
+    if args.json:
+        for note in result.notes:
+            print(f'flapping-ros calibrate: {note}', file=sys.stderr)
+        print(dumps_json(dict(doc, files=files)))
+    else:
+        print(format_report(result))
+        print('wrote ' + ', '.join(files.values()))
+    return 0
