@@ -14,7 +14,7 @@ differences), cov = s^2 (J^T J)^-1:
 
 Identifiability: in relative coordinates (each constant divided by its prior value) the
 singular values s_k of J / s measure how well each direction in constant space is fixed by
-the data. A direction is not identifiable when s_k < 1e-8 s_max (rank-deficient Jacobian) or
+the data. A direction is not identifiable when s_k < 1e-6 s_max (rank-deficient Jacobian, at the accuracy of a finite-difference Jacobian) or
 when its relative standard error 1 / s_k exceeds :data:`FLAT_RELATIVE_SE` (no curvature worth
 the name, e.g. a low-Re drag constant from high-Re data). Then one line names the
 combination, the constant with the largest weight in it is fixed at its prior value, and the
@@ -36,7 +36,7 @@ from ..errors import FlappingInputError
 #: A direction whose relative standard error exceeds this (100 %) is not identifiable.
 FLAT_RELATIVE_SE = 1.0
 #: Singular values below this times the largest: rank-deficient Jacobian.
-RANK_TOLERANCE = 1e-8
+RANK_TOLERANCE = 1e-6
 #: Model St used where the model has no flight state (St = inf), to keep residuals finite.
 STATIONARY_ST_PENALTY = 1.0e3
 
@@ -103,8 +103,8 @@ class FlightProblem:
     """Residuals of the terminal-state solver's U' or St against free-flight measurements.
 
     The model is :func:`flapping_ros.return_map.terminal_states_batch` (from v_x'(0) = 0.01).
-    Its RK4 step count is fixed per row (from the prior constants, times 1.5, rounded up to
-    200 2^k) so that the model is a smooth function of the constants for the Jacobian.
+    Its RK4 step count is fixed per row (from the prior constants, times 1.5 above the
+    200-step floor, rounded up to 200 2^k) so that the model is a smooth function of the constants for the Jacobian.
     Where the model ends stationary, U' = 0 and St is taken as :data:`STATIONARY_ST_PENALTY`.
     """
 
@@ -116,7 +116,9 @@ class FlightProblem:
         self.data = data
         steps = np.array([steps_needed(SPEED_RANGE[1] * a, m, a, r, prior) for m, a, r in
                           zip(data.mass, data.amplitude, data.re_f)], dtype=float)
-        level = np.ceil(np.log2(np.maximum(1.5 * steps, 200.0) / 200.0)).astype(int)
+        # 1.5x margin where stiffness (not the 200-step floor) sets the count
+        steps = np.where(steps > 200, 1.5 * steps, 200.0)
+        level = np.ceil(np.log2(steps / 200.0)).astype(int)
         self.steps = 200 * 2 ** level
 
     @property

@@ -16,7 +16,7 @@ from ..errors import FlappingInputError
 from ..progress import Progress
 
 #: Seconds to wait for a scheduler given with ``--scheduler`` before giving up.
-CONNECT_TIMEOUT = 5.0
+CONNECT_TIMEOUT = 3.0
 _ADDRESS = re.compile(r'^tcp://(\[[0-9a-fA-F:]+\]|[A-Za-z0-9.\-]+):([0-9]{1,5})$')
 
 

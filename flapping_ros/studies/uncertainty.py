@@ -170,18 +170,21 @@ def distribution_from_yaml(path, base):
                                  source=str(path))
 
 
-def evaluate_sample(c, mass, amplitude, re_f, fold=True):
+def evaluate_sample(c, mass, amplitude, re_f, fold=True, flight=True):
     """Every output for constants ``c``: dict of St, Re_U, tau' (arrays over ``re_f``),
-    Re_f* and the fold's Re_f (floats)."""
+    Re_f* and the fold's Re_f (floats). ``flight=False`` leaves St and Re_U as nan and
+    ``fold=False`` the fold (for studies of the stationary state only)."""
     from ..bifurcation import find_fold
     from ..return_map import terminal_states_batch
     from ..stability import critical_re_f, tau_prime
 
     re_f = np.asarray(re_f, dtype=float)
-    batch = terminal_states_batch(mass, amplitude, re_f, c)
-    out = {'strouhal': np.asarray(batch.strouhal, dtype=float),
-           're_u': np.asarray(batch.re_u, dtype=float),
-           'tau_prime': np.asarray(tau_prime(mass, amplitude, re_f, c), dtype=float),
+    out = {'strouhal': np.full(re_f.shape, math.nan), 're_u': np.full(re_f.shape, math.nan)}
+    if flight:
+        batch = terminal_states_batch(mass, amplitude, re_f, c)
+        out['strouhal'] = np.asarray(batch.strouhal, dtype=float)
+        out['re_u'] = np.asarray(batch.re_u, dtype=float)
+    out |= {'tau_prime': np.asarray(tau_prime(mass, amplitude, re_f, c), dtype=float),
            're_f_star': float(critical_re_f(c)), 'fold_re_f': math.nan}
     if fold:
         found = find_fold(mass, amplitude, c)
@@ -189,11 +192,11 @@ def evaluate_sample(c, mass, amplitude, re_f, fold=True):
     return out
 
 
-def _evaluate_chunk(rows, names, base, mass, amplitude, re_f, fold):
+def _evaluate_chunk(rows, names, base, mass, amplitude, re_f, fold, flight):
     results = []
     for row in rows:
         c = base.replace(**{n: float(v) for n, v in zip(names, row)})
-        results.append(evaluate_sample(c, mass, amplitude, re_f, fold))
+        results.append(evaluate_sample(c, mass, amplitude, re_f, fold, flight))
     return results
 
 
@@ -268,7 +271,7 @@ class UncertaintyResult:
 
 
 def propagate(distribution, mass, amplitude, re_f, samples=1000, seed=0, fold=True,
-              engine=None):
+              engine=None, flight=True, chunk=CHUNK):
     """Monte Carlo bands of St, Re_U, tau' over ``re_f`` and distributions of Re_f* and the fold.
 
     Parameters
@@ -286,6 +289,10 @@ def propagate(distribution, mass, amplitude, re_f, samples=1000, seed=0, fold=Tr
         Also find each sample's fold (about 10x the cost of the rest).
     engine : Engine or None
         Where the samples are evaluated (default: in this process, no progress bar).
+    flight : bool
+        Compute St and Re_U (False: nan; tau', Re_f* only, ~100x cheaper).
+    chunk : int
+        Samples per task (fixed; the results do not depend on it or on the workers).
 
     Returns
     -------
@@ -298,8 +305,8 @@ def propagate(distribution, mass, amplitude, re_f, samples=1000, seed=0, fold=Tr
     if re_f.ndim != 1 or not np.all(np.isfinite(re_f) & (re_f > 0)):
         raise FlappingInputError('re_f must be a list of finite numbers > 0')
     values, redrawn = distribution.sample(samples, seed)
-    tasks = [(rows, distribution.names, distribution.base, mass, amplitude, re_f, fold)
-             for rows in chunked(values, CHUNK)]
+    tasks = [(rows, distribution.names, distribution.base, mass, amplitude, re_f, fold,
+              flight) for rows in chunked(values, chunk)]
     if engine is None:
         parts = [_evaluate_chunk(*task) for task in tasks]
     else:
