@@ -6,8 +6,9 @@ generator, and reassembles the results in chunk order. So the numbers are identi
 number of workers and for an external scheduler (the tests check 1 and 2 workers and a
 separately started cluster).
 
-The local cluster listens on 127.0.0.1 only and its dashboard is off (``dashboard_address=None``):
-nothing binds a non-loopback address.
+The local cluster listens on 127.0.0.1 only and its dashboard is off (``dashboard_address=None``;
+the scheduler's small HTTP endpoint for health and metrics, which Dask always starts, is put on
+127.0.0.1 at a free port): nothing binds a non-loopback address.
 """
 import logging
 import re
@@ -15,6 +16,9 @@ import re
 from ..errors import FlappingInputError
 from ..progress import Progress
 
+#: The scheduler always serves a small HTTP endpoint (health, metrics) even with the dashboard
+#: off; by default on port 8787. Pin it to loopback on a free port (no clash, no warning).
+LOCAL_SCHEDULER_HTTP = {'dashboard': False, 'dashboard_address': '127.0.0.1:0'}
 #: Seconds to wait for a scheduler given with ``--scheduler`` before giving up.
 CONNECT_TIMEOUT = 3.0
 _ADDRESS = re.compile(r'^tcp://(\[[0-9a-fA-F:]+\]|[A-Za-z0-9.\-]+):([0-9]{1,5})$')
@@ -78,7 +82,8 @@ class Engine:
 
             self._cluster = LocalCluster(
                 n_workers=self.workers, threads_per_worker=1, processes=True,
-                host='127.0.0.1', dashboard_address=None, silence_logs=logging.ERROR)
+                host='127.0.0.1', dashboard_address=None, silence_logs=logging.ERROR,
+                scheduler_kwargs=LOCAL_SCHEDULER_HTTP)
             self._client = Client(self._cluster)
         return self
 
