@@ -1,8 +1,10 @@
-"""Fit aerodynamic constants to force coefficients or free-flight speeds (weighted least squares).
+"""Fit aerodynamic constants to force coefficients, a recording or free-flight speeds.
 
-``flapping-ros calibrate coefficients DATA.csv`` (columns alpha_deg, re, c_l, c_d, optional
-sigma_c_l, sigma_c_d) or ``flapping-ros calibrate flight DATA.csv`` (columns mass, amplitude,
-re_f and u_prime or strouhal, optional sigma). Writes OUT/constants.yaml (for ``--constants``
+Weighted least squares. ``flapping-ros calibrate coefficients DATA.csv`` (columns alpha_deg,
+re, c_l, c_d, optional sigma_c_l, sigma_c_d), ``flapping-ros calibrate recording BAG`` (C_L,
+C_D per quasi-steady sample of odom, wrench/lift, wrench/drag and rig/parameters) or
+``flapping-ros calibrate flight DATA.csv`` (columns mass, amplitude, re_f and u_prime or
+strouhal, optional sigma). Writes OUT/constants.yaml (for ``--constants``
 of every command), OUT/fit.json (for ``uncertainty --from-fit``) and OUT/residuals.png.
 """
 import os
@@ -16,11 +18,13 @@ def add_arguments(parser):
     sub = parser.add_subparsers(dest='data_kind', metavar='{coefficients,flight}')
     sub.required = True
     for kind, text in (('coefficients', 'measured C_L, C_D (eq. 2.4)'),
-                       ('flight', "free-flight U' or St, through the terminal-state solver")):
+                       ('flight', "free-flight U' or St, through the terminal-state solver"),
+                       ('recording', 'C_L, C_D per sample of a recorded rig (odom, '
+                        'wrench/lift|drag, rig/parameters)')):
         p = sub.add_parser(kind, help=f'fit to {text}', description=f'Fit constants to {text}.')
-        p.add_argument('data', metavar='DATA.csv', help='the measurements (see --help)')
-        p.add_argument('--free', default='c_l_i,c_d_pi2_hr' if kind == 'coefficients'
-                       else 'c_l_i', help='constants to fit, comma separated (others fixed at '
+        p.add_argument('data', metavar='BAG' if kind == 'recording' else 'DATA.csv',
+                       help='the measurements (see the module docstring)')
+        p.add_argument('--free', default='c_l_i' if kind == 'flight' else 'c_l_i,c_d_pi2_hr', help='constants to fit, comma separated (others fixed at '
                        '--constants / --set / the paper); default %(default)s')
         p.add_argument('--bootstrap', type=int, default=0, metavar='N',
                        help='also N bootstrap refits (seeded by --seed)')
@@ -45,8 +49,17 @@ def run(args):
     if args.bootstrap < 0:
         from .errors import FlappingInputError
         raise FlappingInputError(f'--bootstrap must be >= 0, got {args.bootstrap}')
+    lines = []
     if args.data_kind == 'coefficients':
         problem = CoefficientProblem(load_coefficient_csv(args.data))
+        options = {}
+        plot = plot_coefficient_residuals
+    elif args.data_kind == 'recording':
+        from .studies.recording_coefficients import coefficients_from_bag
+
+        recorded = coefficients_from_bag(args.data)
+        lines = recorded.report_lines()
+        problem = CoefficientProblem(recorded.data)
         options = {}
         plot = plot_coefficient_residuals
     else:
@@ -60,6 +73,10 @@ def run(args):
                            engine=engine, **options)
     doc = result.as_json()
     doc['data'] = os.path.abspath(args.data)
+    if args.data_kind == 'recording':
+        doc['samples_used'], doc['samples_dropped'] = recorded.used, recorded.dropped
+    for line in lines:
+        print(f'flapping-ros calibrate: {line}', file=sys.stderr)
     files = {'constants': os.path.join(out, 'constants.yaml'),
              'fit': os.path.join(out, 'fit.json'),
              'residuals': os.path.join(out, 'residuals.png')}
