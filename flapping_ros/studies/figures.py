@@ -126,6 +126,9 @@ def plot_uncertainty(result, ax=None):
     axes[2].set_yscale('symlog')
     for axis, values, label in ((axes[3], result.re_f_star, r'$Re_f^*$'),
                                 (axes[4], result.fold_re_f, r'fold $Re_f$')):
+        if axis is axes[4] and not result.fold_computed:
+            axis.set_xlabel('fold not computed (--no-fold)')
+            continue
         finite = values[np.isfinite(values)]
         if finite.size:
             axis.hist(finite, bins=min(40, max(5, finite.size // 10)), color=BAND_COLOUR)
@@ -168,8 +171,11 @@ def plot_sobol(result, local=None, ax=None):
         for k, q in enumerate(local_outputs):
             values = np.array([scores[q].get(n, np.nan) for n in result.names], dtype=float)
             shown = np.where(np.isfinite(values), np.clip(values, 1e-3, 1e3), 1e3)
-            axis.bar(x - 0.4 + (k + 0.5) * w, shown, w, color=colours[q], edgecolor='k', lw=0.4,
+            pos = x - 0.4 + (k + 0.5) * w
+            axis.bar(pos, shown, w, color=colours[q], edgecolor='k', lw=0.4,
                      label=OUTPUT_LABELS[q])
+            for j in np.nonzero(~np.isfinite(values))[0]:
+                axis.text(pos[j], 1.2e3, r'$\infty$', ha='center', fontsize=8, color=colours[q])
         axis.set_yscale('log')
         axis.set_xticks(x)
         axis.set_xticklabels([CONSTANT_SYMBOLS.get(n, n) for n in result.names])
