@@ -24,7 +24,8 @@ def add_arguments(parser):
         p = sub.add_parser(kind, help=f'fit to {text}', description=f'Fit constants to {text}.')
         p.add_argument('data', metavar='BAG' if kind == 'recording' else 'DATA.csv',
                        help='the measurements (see the module docstring)')
-        p.add_argument('--free', default='c_l_i' if kind == 'flight' else 'c_l_i,c_d_pi2_hr', help='constants to fit, comma separated (others fixed at '
+        p.add_argument('--free', default='c_l_i' if kind == 'flight' else 'c_l_i,c_d_pi2_hr',
+                       help='constants to fit, comma separated (others fixed at '
                        '--constants / --set / the paper); default %(default)s')
         p.add_argument('--bootstrap', type=int, default=0, metavar='N',
                        help='also N bootstrap refits (seeded by --seed)')

@@ -5,7 +5,6 @@ import subprocess
 
 import numpy as np
 import pytest
-import yaml
 
 import paper_reference as ref
 from conftest import venv_bin
@@ -73,7 +72,8 @@ def test_fitted_constants_feed_solve_and_uncertainty(tmp_path, monkeypatch, caps
     assert code == 0, err
     fitted = AeroConstants.from_yaml(out / 'constants.yaml')
     solved = subprocess.run([venv_bin('flapping-ros'), 'solve', '-M', '1', '-A', '1',
-                             '--re-f', '1000', '--json', '--constants', str(out / 'constants.yaml')],
+                             '--re-f', '1000', '--json', '--constants',
+                             str(out / 'constants.yaml')],
                             capture_output=True, text=True, timeout=120)
     assert solved.returncode == 0, solved.stderr
     assert json.loads(solved.stdout)['re_f_star_eq_5_2'] == \

@@ -8,7 +8,6 @@ import json
 import math
 
 import numpy as np
-import pytest
 
 import paper_reference as ref
 from flapping_ros import cli

@@ -14,9 +14,9 @@ differences), cov = s^2 (J^T J)^-1:
 
 Identifiability: in relative coordinates (each constant divided by its prior value) the
 singular values s_k of J / s measure how well each direction in constant space is fixed by
-the data. A direction is not identifiable when s_k < 1e-6 s_max (rank-deficient Jacobian, at the accuracy of a finite-difference Jacobian) or
-when its relative standard error 1 / s_k exceeds :data:`FLAT_RELATIVE_SE` (no curvature worth
-the name, e.g. a low-Re drag constant from high-Re data). Then one line names the
+the data. A direction is not identifiable when s_k < 1e-6 s_max (rank-deficient Jacobian, to
+the accuracy of a finite-difference Jacobian) or when its relative standard error 1 / s_k
+exceeds :data:`FLAT_RELATIVE_SE` (no curvature worth the name, e.g. a low-Re drag constant from high-Re data). Then one line names the
 combination, the constant with the largest weight in it is fixed at its prior value, and the
 fit is repeated with the others.
 
@@ -104,7 +104,8 @@ class FlightProblem:
 
     The model is :func:`flapping_ros.return_map.terminal_states_batch` (from v_x'(0) = 0.01).
     Its RK4 step count is fixed per row (from the prior constants, times 1.5 above the
-    200-step floor, rounded up to 200 2^k) so that the model is a smooth function of the constants for the Jacobian.
+    200-step floor, rounded up to 200 2^k) so that the model is a smooth function of the
+    constants for the Jacobian.
     Where the model ends stationary, U' = 0 and St is taken as :data:`STATIONARY_ST_PENALTY`.
     """
 
@@ -219,7 +220,8 @@ def _solve(problem, start, names, rows=None, diff_step=None):
 
     scale = np.where(np.abs(x0) > 0, np.abs(x0), 1.0)
     return least_squares(f, x0, bounds=(low, high), x_scale=scale, diff_step=diff_step,
-                         method='trf', xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=200 * (len(names) + 1))
+                         method='trf', xtol=1e-12, ftol=1e-12, gtol=1e-12,
+                         max_nfev=200 * (len(names) + 1))
 
 
 def jacobian(problem, c, names, step):
@@ -299,7 +301,8 @@ def calibrate(problem, prior=PAPER, free=('c_l_i',), bootstrap=0, seed=0, jacobi
     requested = tuple(free)
     for name in requested:
         if name not in CONSTANT_SPECS:
-            raise FlappingInputError(f'unknown constant {name!r}; known: {", ".join(CONSTANT_SPECS)}')
+            raise FlappingInputError(
+                f'unknown constant {name!r}; known: {", ".join(CONSTANT_SPECS)}')
     if problem.n_rows < len(requested):
         raise FlappingInputError(
             f'{problem.n_rows} data row(s) for {len(requested)} free constant(s): give at least '
