@@ -17,8 +17,8 @@ singular values s_k of J / s measure how well each direction in constant space i
 the data. A direction is not identifiable when s_k < 1e-6 s_max (rank-deficient Jacobian, to
 the accuracy of a finite-difference Jacobian) or when its relative standard error 1 / s_k
 exceeds :data:`FLAT_RELATIVE_SE` (no curvature worth the name, e.g. a low-Re drag constant
-from high-Re data). Then one line names the combination, the constant with the largest weight in it is fixed at its prior value, and the
-fit is repeated with the others.
+from high-Re data). Then one line names the combination, the constant with the largest
+weight in it is fixed at its prior value, and the fit is repeated with the others.
 
 Bootstrap (``bootstrap=N``): N refits on data rows resampled with replacement from a seeded
 generator; standard errors and correlations from the spread of the N estimates.
