@@ -15,6 +15,8 @@ from ..constants import CONSTANT_SYMBOLS
 OUTPUT_LABELS = {'st_star': r'$St^*$', 'tau_star': r"$\tau'^*$", 're_f_star': r'$Re_f^*$',
                  'fold_re_f': r'fold $Re_f$'}
 BAND_COLOUR = '#1f77b4'
+#: More distinct Re than this: residuals coloured by log10 Re instead of one series per Re.
+MAX_RE_LEVELS = 8
 
 
 def _axes(ax, n, figsize):
@@ -69,17 +71,22 @@ def plot_coefficient_residuals(problem, result, ax=None):
     alpha_deg = np.degrees(d.alpha)
     for axis, part, label, sigma in ((axes[0], raw[:n], r'$C_L$', d.sigma_c_l),
                                      (axes[1], raw[n:], r'$C_D$', d.sigma_c_d)):
-        for re in np.unique(d.re):
-            pick = d.re == re
-            if sigma is not None:
-                axis.errorbar(alpha_deg[pick], part[pick], yerr=sigma[pick], fmt='o', ms=3,
-                              label=f'Re = {re:g}')
-            else:
-                axis.plot(alpha_deg[pick], part[pick], 'o', ms=3, label=f'Re = {re:g}')
+        levels = np.unique(d.re)
+        if levels.size > MAX_RE_LEVELS:   # e.g. a recording: every sample has its own Re
+            points = axis.scatter(alpha_deg, part, c=np.log10(d.re), s=3, cmap='viridis')
+            fig.colorbar(points, ax=axis, label=r'$\log_{10} Re$')
+        else:
+            for re in levels:
+                pick = d.re == re
+                if sigma is not None:
+                    axis.errorbar(alpha_deg[pick], part[pick], yerr=sigma[pick], fmt='o', ms=3,
+                                  label=f'Re = {re:g}')
+                else:
+                    axis.plot(alpha_deg[pick], part[pick], 'o', ms=3, label=f'Re = {re:g}')
+            axis.legend(fontsize=8)
         axis.axhline(0.0, color='k', lw=0.8)
         axis.set_xlabel(r'attack angle $\alpha$ [deg]')
         axis.set_ylabel(f'{label} data - model')
-        axis.legend(fontsize=8)
     axes[0].set_title(f'fitted: {", ".join(result.free) or "none"}', fontsize=9)
     return fig
 
