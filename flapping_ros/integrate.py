@@ -160,6 +160,10 @@ def _converged(last3, rel_tol):
     return 0.0 < ratio < 1.0 and abs(d2) * ratio / (1.0 - ratio) <= rel_tol * scale
 
 
+#: The rule a fixed step obeys (one home: check_step and the live rig's dt descriptor).
+STEP_RULE = 'a whole number of steps per quarter stroke: dt = 1/(4k), e.g. 0.001 or 0.0025'
+
+
 def check_step(dt):
     """Validate a fixed dimensionless step: 0 < dt <= 0.05 and a whole number of steps per
     quarter stroke, so steps land on the stroke reversals (t' = 1/4 + k/2), where the drag has
@@ -173,7 +177,7 @@ def check_step(dt):
     quarter = 0.25 / dt
     if abs(quarter - round(quarter)) > 1e-9 * quarter:
         raise FlappingInputError(
-            f'dt = {dt!r} does not divide a quarter stroke; use 1/(4k), e.g. 0.001 or 0.0025')
+            f'dt = {dt!r} does not divide a quarter stroke; it needs {STEP_RULE}')
     return dt
 
 

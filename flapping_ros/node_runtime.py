@@ -6,8 +6,10 @@
   for ROS arguments that rcl refuses.
 """
 import contextlib
+import os
 import signal
 import threading
+import traceback
 
 from .errors import FlappingInputError
 
@@ -70,3 +72,15 @@ class StopRequest:
     def attach(self, target):
         self._target = target
         target.stop_requested = self.requested
+
+
+def describe_exception(error, where=True):
+    """One line for an exception: its type and first message line, and (``where``) the file
+    and line it was raised at, e.g. ``ValueError: 10 is not a valid Type (parameter.py:117)``."""
+    lines = str(error).strip().splitlines()
+    text = f'{type(error).__name__}: {lines[0]}' if lines else type(error).__name__
+    frames = traceback.extract_tb(error.__traceback__) if where else []
+    if frames:
+        text += f' ({os.path.basename(frames[-1].filename)}:{frames[-1].lineno} in ' \
+                f'{frames[-1].name})'
+    return text

@@ -7,14 +7,17 @@ count), never accumulated tick by tick. The anchor moves only when the real-time
 changes, on resume after a pause, and when the rig has fallen too far behind.
 
 When the machine cannot keep up, the node does at most a time budget's worth of steps per tick
-and carries the rest over (the backlog, reported as ``lag``); short hiccups are caught up
-exactly. A backlog longer than ``max_lag`` seconds of wall time is given up: the anchor
-moves to the present, the dropped simulation time is counted and reported, and simulation
-time runs on from there at wall x RTF. Nothing slows down silently.
+and carries the rest over (the backlog, reported as ``lag``); a stall of up to
+:data:`CATCH_UP_LIMIT` is caught up exactly, every missed publish tick run in order. A backlog
+longer than ``max_lag`` (= CATCH_UP_LIMIT) seconds of wall time is given up: the anchor moves to
+the present, the dropped simulation time is counted and reported, and simulation time runs on
+from there at wall x RTF (the rig's clock stood still for the dropped stretch, as in a pause: no
+stamp is skipped). Nothing slows down silently.
 """
 
-#: Largest backlog [s of wall time] that is caught up rather than dropped.
-DEFAULT_MAX_LAG = 1.0
+#: Largest backlog [s of wall time] that is caught up rather than dropped (the node's
+#: ``catch_up_limit``). The node's stream history depth is sized from it (see sim_node).
+CATCH_UP_LIMIT = 1.0
 
 
 class RealTimeSchedule:
@@ -24,7 +27,7 @@ class RealTimeSchedule:
     """
 
     def __init__(self, steps_per_sim_second, real_time_factor, wall, steps=0,
-                 max_lag=DEFAULT_MAX_LAG):
+                 max_lag=CATCH_UP_LIMIT):
         self.steps_per_sim_second = float(steps_per_sim_second)
         self.real_time_factor = float(real_time_factor)
         self.max_lag = float(max_lag)
@@ -63,6 +66,12 @@ class RealTimeSchedule:
         behind = self.due(wall) - steps
         if behind / self.steps_per_wall_second <= self.max_lag:
             return 0
+        return self.drop(wall, steps)
+
+    def drop(self, wall, steps):
+        """Give up the backlog: step ``steps`` is due at ``wall`` from now on; returns the
+        dropped steps (counted in :attr:`dropped_steps`)."""
+        behind = max(0, self.due(wall) - steps)
         self.dropped_steps += behind
         self.anchor(wall, steps)
         return behind

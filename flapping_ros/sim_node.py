@@ -17,6 +17,7 @@ Threads: the executor (main thread) serves parameters and services; a pacing thr
 (wall time x real_time_factor) and publishes. A lock keeps the two apart, so every change
 lands between two physics steps.
 """
+import contextlib
 import math
 import os
 import sys
@@ -40,24 +41,41 @@ from std_srvs.srv import SetBool, Trigger
 from .cli import OneLineArgumentParser, report_error
 from .constants import CONSTANT_SPECS, load_yaml_mapping
 from .errors import FlappingInputError
-from .node_runtime import init_context, own_arguments, stop_on_signals
+from .node_runtime import describe_exception, init_context, own_arguments, stop_on_signals
+from .parameter_services import ParameterServices, guarded
+from .integrate import STEP_RULE
 from .live_rig import LiveRig
+from . import realtime
 from .realtime import RealTimeSchedule
 from .sim_parameters import SIM_PARAMETERS, SimSettings
 
 NODE_NAME = 'flapping_sim'
 #: Share of each publish period the physics may use; the rest is for publishing and services.
 STEP_BUDGET_FRACTION = 0.85
-#: Ticks missed by up to this long [s] are still run, back to back (so a short stall of the
-#: machine costs no messages); after a longer stall the missed ticks are skipped.
-CATCH_UP_SECONDS = 0.05
+#: A backlog of up to this long [s of wall time] is caught up, every missed tick published in
+#: order; beyond it the backlog is dropped (the simulation time stands still, see realtime).
+CATCH_UP_LIMIT = realtime.CATCH_UP_LIMIT
+#: How long a starting rig looks in the ROS graph for a node of its own name or another
+#: publisher on its odom topic before it publishes anything [s]. Discovery on one machine
+#: usually takes well under 0.5 s, but on a loaded machine it can take longer than this; a twin
+#: seen only later is reported by both rigs (a WARN log line and WARN diagnostics, see
+#: GRAPH_CHECK_PERIOD) rather than ended.
+DISCOVERY_WAIT = 1.0
+#: Seconds between two looks at the graph for a twin while running.
+GRAPH_CHECK_PERIOD = 2.0
 #: Seconds between status lines in the log, and between "cannot keep up" warnings.
 STATUS_PERIOD = 5.0
 WARN_PERIOD = 5.0
 
-#: Streams: reliable, with one second of history at 1 kHz so that a subscriber or recorder
-#: stalled for less than that (a loaded machine) loses nothing.
-STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+#: Stream history depth: twice the largest catch-up burst (CATCH_UP_LIMIT at the highest
+#: publish_rate_hz). After a stall the node publishes up to that many messages per topic back to
+#: back; a KEEP_LAST writer overwrites samples a reliable reader has not yet acknowledged, so a
+#: reader (recorder) that falls behind during the burst must still find them in the history.
+#: 4000 at 1 s x 2000 Hz; it costs about 3 MB of memory (measured, 4 topics).
+STREAM_DEPTH = int(math.ceil(2 * CATCH_UP_LIMIT * SIM_PARAMETERS['publish_rate_hz'].high))
+#: Streams: reliable, with STREAM_DEPTH of history (two seconds at 2 kHz, four at 1 kHz), so a
+#: subscriber or recorder stalled for less than that (a loaded machine) loses nothing.
+STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
 #: rig/parameters: a late joiner (a recorder) gets the parameters in force at once.
@@ -81,7 +99,7 @@ def _descriptor(spec):
     if spec.name in CONSTANT_SPECS and not CONSTANT_SPECS[spec.name][3]:
         descriptor.additional_constraints = f'> {spec.low:g} (lower bound excluded)'
     elif spec.name == 'dt':
-        descriptor.additional_constraints = '1/dt must be an integer'
+        descriptor.additional_constraints = STEP_RULE
     return descriptor
 
 
@@ -97,6 +115,14 @@ def _set_stamp(stamp, nanoseconds):
     stamp.sec, stamp.nanosec = divmod(int(nanoseconds), 1_000_000_000)
 
 
+def _join(namespace, name):
+    return f'{namespace.rstrip("/")}/{name}'
+
+
+def _sim_seconds(nanoseconds):
+    return 'none' if nanoseconds is None else f'{nanoseconds * 1e-9:.6f}'
+
+
 def _fmt(value):
     if isinstance(value, bool):
         return 'true' if value else 'false'
@@ -109,10 +135,11 @@ class SimNode(Node):
     """The live rig (see module docstring). ``stop`` is set when the node should end."""
 
     def __init__(self, stop, context=None):
-        super().__init__(NODE_NAME, context=context)
+        super().__init__(NODE_NAME, context=context, start_parameter_services=False)
         self._stop = stop
         self._failed = False
         self._lock = threading.RLock()
+        self._batch = None    # changes of the parameter request being served (see _apply)
         requested = self._settings_from_overrides()
         for name, spec in SIM_PARAMETERS.items():
             self.declare_parameter(name, requested[name], _descriptor(spec), ignore_override=True)
@@ -124,10 +151,18 @@ class SimNode(Node):
                                           requested['real_time_factor'], time.monotonic())
         self._step_cost = _measure_step_cost(requested)   # s per step, refined while running
         self._window = _Window(time.monotonic(), 0)
+        self._grid_origin, self._grid_k = time.monotonic(), 0     # the tick grid (see _pace)
+        self._grid_period = 1.0 / requested['publish_rate_hz']
+        self._published_steps = -1           # the step of the last published state
+        self._missing_stamps, self._last_gap = 0, None   # stamps never published, (from, to) ns
+        self._gap_from = self._last_published_ns = None
+        self._drops_unreported, self._next_drop_warning = 0, 0.0
         self._next_diagnostics = 0.0
         self._next_status = time.monotonic() + STATUS_PERIOD
         self._next_warning = 0.0
         self._fqn = self.get_fully_qualified_name()
+        self._graph_conflict = None
+        self._refuse_twins()
 
         self._odom_pub = self.create_publisher(Odometry, 'odom', STREAM_QOS)
         self._wrench_pubs = [self.create_publisher(WrenchStamped, f'wrench/{part}', STREAM_QOS)
@@ -137,12 +172,16 @@ class SimNode(Node):
         self._parameters_pub = self.create_publisher(ParameterEvent, 'rig/parameters',
                                                      LATCHED_QOS)
         self._build_messages()
-        self.create_service(Trigger, '~/reset', self._on_reset)
-        self.create_service(SetBool, '~/pause', self._on_pause)
+        self.create_service(Trigger, '~/reset', guarded(self, 'reset', self._on_reset))
+        self.create_service(SetBool, '~/pause', guarded(self, 'pause', self._on_pause))
+        ParameterServices(self, self._parameter_request,
+                          accepts_integer=[n for n, s in SIM_PARAMETERS.items()
+                                           if s.kind == 'float'])
         self.add_pre_set_parameters_callback(self._coerce_numbers)
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
         self._publish_parameters(self._rig.effective, self._rig.stamp_ns())
+        self.create_timer(GRAPH_CHECK_PERIOD, guarded(self, 'graph check', self._watch_graph))
         self._thread = threading.Thread(target=self._run, name='flapping_sim_pacing',
                                         daemon=True)
 
@@ -162,6 +201,44 @@ class SimNode(Node):
         except FlappingInputError as error:
             raise FlappingInputError(f'bad start-up parameter: {error}') from None
 
+    def _conflicts(self):
+        """What else in the ROS graph claims this rig's name or odom topic (list of lines)."""
+        found = []
+        same = [(ns, name) for name, ns in self.get_node_names_and_namespaces()
+                if _join(ns, name) == self._fqn]
+        topic = self.resolve_topic_name('odom')
+        publishers = self.get_publishers_info_by_topic(topic)
+        own = [p for p in publishers if _join(p.node_namespace, p.node_name) == self._fqn]
+        if len(same) > 1 or len(own) > int(hasattr(self, '_odom_pub')):
+            found.append(f'a node named {self._fqn} is already running on this ROS domain')
+        others = sorted({_join(p.node_namespace, p.node_name) for p in publishers} - {self._fqn})
+        if others:
+            found.append(f'{topic} already has a publisher (node {", ".join(others)})')
+        return found
+
+    def _refuse_twins(self):
+        """Before publishing: refuse to start (FlappingInputError) when another node of this
+        name or another odom publisher is seen within DISCOVERY_WAIT."""
+        deadline = time.monotonic() + DISCOVERY_WAIT
+        while True:
+            found = self._conflicts()
+            if found:
+                raise FlappingInputError(
+                    f'{"; ".join(found)}: one rig per name and per topic set; start this one '
+                    'in its own namespace (-r __ns:=/rig2) or on another ROS_DOMAIN_ID')
+            if time.monotonic() >= deadline or self._stop.wait(0.05):
+                return
+
+    def _watch_graph(self):
+        """Timer: a twin that discovery showed only after the start is reported, loudly."""
+        found = '; '.join(self._conflicts())
+        with self._lock:
+            before, self._graph_conflict = self._graph_conflict, found or None
+        if found and found != before:
+            self.get_logger().warning(
+                f'{found}: two rigs answer the same requests and publish on the same topics; '
+                'stop one of them (one rig per name and per topic set)')
+
     def start(self):
         """Start the pacing thread (publishing)."""
         s = self._rig.effective
@@ -172,8 +249,7 @@ class SimNode(Node):
             f'real_time_factor {s["real_time_factor"]:g}')
         with self._lock:
             now = time.monotonic()
-            self._schedule.anchor(now, self._rig.steps)
-            self._window = _Window(now, self._rig.steps)
+            self._reanchor(now)
             self._next_diagnostics = now + 1.0 / s['diagnostics_rate_hz']
         self._thread.start()
 
@@ -237,6 +313,35 @@ class SimNode(Node):
             return SetParametersResult(successful=False, reason=' '.join(str(error).split()))
         return SetParametersResult(successful=True)
 
+    @contextlib.contextmanager
+    def _parameter_request(self):
+        """Around one parameter service request: the lock is held throughout, so no physics
+        step falls between its parameters, and all its changes make one rig/parameters event
+        and one log line (rclpy applies a set_parameters request one parameter at a time)."""
+        with self._lock:
+            outer, self._batch = self._batch, [] if self._batch is None else self._batch
+            try:
+                yield
+            finally:
+                batch, self._batch = self._batch, outer
+                if outer is None and batch:
+                    self._report_changes(batch)
+
+    def _report_changes(self, batch):
+        """(Under the lock.) One event and one log line for a request's changes."""
+        changes, changed_now = {}, False
+        for items, now in batch:
+            changes.update(items)
+            changed_now = changed_now or now
+        stamp = self._rig.stamp_ns()
+        pending = self._rig.pending_amplitude
+        if changed_now:   # (under the lock: rig/parameters events stay in time order)
+            self._publish_parameters(self._rig.effective, stamp)
+        text = ', '.join(f'{name}={_fmt(value)}' for name, value in changes.items())
+        when = (f'; amplitude {pending:g} at the next stroke start' if pending is not None
+                else '')
+        self.get_logger().info(f'set {text} at t = {stamp * 1e-9:.6f} s{when}')
+
     def _apply(self, parameters):
         """Post-set: everything takes effect now, except the amplitude (next stroke start)."""
         changes = self._changes(parameters)
@@ -251,15 +356,11 @@ class SimNode(Node):
                 now = time.monotonic()
                 self._schedule.set_real_time_factor(effective['real_time_factor'], now,
                                                     self._rig.steps)
-                self._window = _Window(now, self._rig.steps)
-            stamp = self._rig.stamp_ns()
-            pending = self._rig.pending_amplitude
-            if changed_now:   # (under the lock: rig/parameters events stay in time order)
-                self._publish_parameters(effective, stamp)
-        text = ', '.join(f'{name}={_fmt(value)}' for name, value in changes.items())
-        when = (f'; amplitude {pending:g} at the next stroke start' if pending is not None
-                else '')
-        self.get_logger().info(f'set {text} at t = {stamp * 1e-9:.6f} s{when}')
+                self._reanchor(now)
+            if self._batch is not None:
+                self._batch.append((changes, changed_now))
+            else:
+                self._report_changes([(changes, changed_now)])
 
     def _publish_parameters(self, settings, stamp_ns):
         event = ParameterEvent()
@@ -292,75 +393,154 @@ class SimNode(Node):
                 response.message = f'paused at t = {stamp:.6f} s'
             else:
                 self._paused = False
-                self._schedule.anchor(now, self._rig.steps)
-                self._window = _Window(now, self._rig.steps)
+                self._reanchor(now)
                 response.message = f'resumed at t = {stamp:.6f} s'
         response.success = True
         self.get_logger().info(response.message)
         return response
 
     # --- pacing thread --------------------------------------------------------------------
-    def _run(self):
-        """Tick on a grid of publish periods that starts at the schedule's anchor.
+    # Why main had silent holes (issue 11): the old loop ran a missed tick back to back only
+    # while it was less than CATCH_UP_SECONDS (50 ms) late; after a longer stall it jumped to
+    # the current tick, and that one tick advanced the physics through every missed step
+    # (up to the step budget) but published only the last state. The stamps in between were
+    # never published, and nothing counted them: settle() counted only a backlog beyond 1 s.
+    # Now every tick of the grid is run, in order, and the physics stops at each tick's step
+    # until that state is published; only a backlog beyond CATCH_UP_LIMIT is given up, by
+    # moving the time base (the rig's clock stands still, no stamp is skipped; counted as
+    # dropped_sim_time and reported at once).
+    def _reanchor(self, now, new_window=True):
+        """(Under the lock.) The time base restarts at ``now`` from the current step; the
+        tick grid restarts there too, its tick 0 publishing the current state if it is new."""
+        self._schedule.anchor(now, self._rig.steps)
+        self._grid_origin, self._grid_k = now, 0
+        if new_window:
+            self._window = _Window(now, self._rig.steps)
 
-        Each tick advances the physics to the step due at the tick's deadline (not at the
-        moment the thread woke up), so with an integer number of steps per tick the stamps are
-        exactly evenly spaced. Ticks missed by less than CATCH_UP_SECONDS are run back to back
-        (no message lost to a short stall); after a longer stall the missed ones are skipped.
-        """
+    def _run(self):
+        """Run the publish ticks until stopped (see :meth:`_pace`)."""
         try:
-            last = (None, -1)
             while not self._stop.is_set():
-                with self._lock:
-                    period = 1.0 / self._rig.effective['publish_rate_hz']
-                    origin = self._schedule.anchor_point[0]
-                now = time.monotonic()
-                k = int((now - origin) / period) + 1
-                if last[0] == (origin, period) and now - (origin + last[1] * period) < max(
-                        CATCH_UP_SECONDS, 2 * period):
-                    k = last[1] + 1   # slightly late: run the missed tick now, no gap
-                last = ((origin, period), k)
-                deadline = origin + k * period
-                if deadline > now and self._stop.wait(deadline - now):
+                wait = self._pace()
+                if wait > 0 and self._stop.wait(wait):
                     break
-                self._tick(deadline, period)
         except Exception:  # a bug, not bad input: log it fully and stop the node
             self.get_logger().error('rig loop failed:\n' + traceback.format_exc())
             self._failed = True
             self._stop.set()
 
-    def _tick(self, deadline, period):
+    def _pace(self):
+        """One step of the pacing loop; returns how long to wait before the next [s].
+
+        Ticks lie on a grid of publish periods from the time base's anchor; tick k advances the
+        physics to the step due at its deadline (not at the moment the thread woke up), so with
+        an integer number of steps per tick the stamps are exactly evenly spaced. A late tick
+        is run as soon as possible, then the next, back to back, until the rig is on time
+        again; each publishes its state. At most a step budget of physics is done per call (the
+        lock is released in between for parameter and service requests); a tick whose step is
+        not reached yet is continued by the next call, and nothing is published before.
+        """
+        sample, events, dropped = None, (), None
         with self._lock:
             now = time.monotonic()
-            self._window.late = max(self._window.late, now - deadline)
-            sample, events = None, ()
-            if not self._paused:
-                rig = self._rig
-                todo = self._schedule.due(deadline) - rig.steps
-                if todo > 0:
-                    n = min(todo, max(1, int(STEP_BUDGET_FRACTION * period / self._step_cost)))
-                    started = time.perf_counter()
-                    events = rig.advance(n)
-                    if n >= 8:
-                        cost = (time.perf_counter() - started) / n
-                        self._step_cost = 0.8 * self._step_cost + 0.2 * cost
-                    sample = rig.sample()
-                    self._window.published += 1
-                after = time.monotonic()
-                dropped = self._schedule.settle(after, rig.steps)
-                self._window.note(self._schedule.lag(after, rig.steps), dropped)
             effective = self._rig.effective
+            period = 1.0 / effective['publish_rate_hz']
+            if period != self._grid_period:   # publish rate changed: on from the last tick run
+                if self._grid_k > 0:
+                    self._grid_origin += (self._grid_k - 1) * self._grid_period
+                    self._grid_k = 1
+                self._grid_period = period
+            deadline = self._grid_origin + self._grid_k * period
+            if deadline <= now and self._paused:   # no ticks while paused
+                self._grid_k = int((now - self._grid_origin) / period) + 1
+            elif deadline <= now:
+                rig = self._rig
+                self._window.late = max(self._window.late, now - deadline)
+                lag = self._schedule.lag(now, rig.steps)
+                if lag > self._schedule.max_lag:
+                    dropped = (lag, rig.stamp_ns(), self._schedule.drop(now, rig.steps))
+                    self._reanchor(now, new_window=False)
+                    self._window.dropped += dropped[2]
+                    self._window.note(lag)
+                else:
+                    target = self._schedule.due(deadline)
+                    todo = target - rig.steps
+                    if todo > 0:
+                        budget = max(1, int(STEP_BUDGET_FRACTION * period / self._step_cost))
+                        n = min(todo, budget)
+                        started = time.perf_counter()
+                        events = rig.advance(n)
+                        if n >= 8:
+                            cost = (time.perf_counter() - started) / n
+                            self._step_cost = 0.8 * self._step_cost + 0.2 * cost
+                    if rig.steps >= target:
+                        self._grid_k += 1
+                        if rig.steps > self._published_steps:
+                            sample = rig.sample()
+                            self._published_steps = rig.steps
+                            self._window.published += 1
+                    self._window.note(self._schedule.lag(time.monotonic(), rig.steps))
+                effective = rig.effective
             for event in events:   # (under the lock: rig/parameters events stay in time order)
                 self._publish_parameters(effective, event.stamp_ns)
+            wait = 0.0 if deadline <= now else deadline - now
         for event in events:
             self.get_logger().info(
                 f'{event.kind} took effect at t = {event.stamp_ns * 1e-9:.6f} s')
         if sample is not None:
-            self._publish_sample(sample, effective['publish_clock'])
+            self._publish_or_count(sample, effective['publish_clock'])
             self._window.busy += time.monotonic() - now
-        if now >= self._next_diagnostics:
+        if dropped is not None:
+            self._report_drop(*dropped)
+        if dropped is not None or now >= self._next_diagnostics:
             self._next_diagnostics = now + 1.0 / effective['diagnostics_rate_hz']
             self._publish_diagnostics(now)
+        elif wait > 0:
+            wait = min(wait, self._next_diagnostics - now)
+        return wait
+
+    def _report_drop(self, lag, stamp_ns, steps):
+        now = time.monotonic()
+        self._drops_unreported += 1
+        if now < self._next_drop_warning:
+            return
+        self._next_drop_warning = now + WARN_PERIOD
+        count, self._drops_unreported = self._drops_unreported, 0
+        self.get_logger().warning(
+            f'{lag:.3g} s behind the wall clock, beyond catch_up_limit '
+            f'{self._schedule.max_lag:g} s (a stall of this process or an overloaded '
+            f'machine): the simulation time stood still at t = {stamp_ns * 1e-9:.6f} s, '
+            f'{steps / self._schedule.steps_per_sim_second:.6g} s of simulation time dropped '
+            f'({count} time{"s" if count > 1 else ""} since the last such warning); no stamp '
+            'skipped')
+
+    def _publish_or_count(self, sample, publish_clock):
+        """Publish a state; a state that cannot be published is counted as a missing stamp."""
+        try:
+            self._publish_sample(sample, publish_clock)
+        except Exception as error:   # rclpy refused the message (e.g. the context is closing)
+            if self._stop.is_set():
+                return
+            with self._lock:
+                self._missing_stamps += 1
+                self._window.skipped += 1
+                if self._gap_from is None:
+                    self._gap_from = self._last_published_ns
+            self.get_logger().warning(
+                f'could not publish the state at t = {sample.stamp_ns * 1e-9:.6f} s '
+                f'({type(error).__name__}: {error}); counted in missing_stamps')
+            return
+        gap = None
+        with self._lock:
+            if self._gap_from is not None:
+                gap = self._last_gap = (self._gap_from, sample.stamp_ns)
+                self._gap_from = None
+            self._last_published_ns = sample.stamp_ns
+        if gap is not None:
+            self.get_logger().warning(
+                f'stamps missing between t = {_sim_seconds(gap[0])} s and t = '
+                f'{gap[1] * 1e-9:.6f} s ({self._missing_stamps} missing since start)')
+            self._publish_diagnostics(time.monotonic())
 
     def _publish_sample(self, sample, publish_clock):
         _set_stamp(self._stamp, sample.stamp_ns)
@@ -389,13 +569,17 @@ class SimNode(Node):
             tick_late = window.late
             tick_time = window.busy / window.published if window.published else math.nan
             lag = schedule.lag(now, rig.steps) if not paused else 0.0
-            keeping_up = paused or window.keeping_up(lag, 1.0 / settings['publish_rate_hz'])
+            keeping_up = window.keeping_up(lag, 1.0 / settings['publish_rate_hz'], paused)
+            missing, last_gap = self._missing_stamps, self._last_gap
+            keeping_up = keeping_up and self._gap_from is None
+            window_dropped_s = window.dropped / schedule.steps_per_sim_second
             max_lag = window.max_lag
             dropped_s = schedule.dropped_steps / schedule.steps_per_sim_second
             anchor_wall, anchor_steps = schedule.anchor_point
             mean_speed = rig.stroke_average.mean_speed
             strouhal = rig.stroke_average.strouhal(settings['amplitude'])
             pending, reset_pending = rig.pending_amplitude, rig.reset_pending
+            conflict = self._graph_conflict
             self._window = _Window(now, rig.steps)
         stamp = sample.stamp_ns
         values = {
@@ -412,7 +596,11 @@ class SimNode(Node):
             'achieved_publish_rate_hz': publish_rate,
             'max_tick_delay': tick_late, 'mean_tick_time': tick_time,
             'keeping_up': keeping_up, 'lag': lag, 'max_lag': max_lag,
-            'dropped_sim_time': dropped_s,
+            'dropped_sim_time': dropped_s, 'catch_up_limit': schedule.max_lag,
+            'missing_stamps': missing,
+            'last_gap_from': 'none' if last_gap is None or last_gap[0] is None
+                             else last_gap[0] * 1e-9,
+            'last_gap_to': 'none' if last_gap is None else last_gap[1] * 1e-9,
             'paused': paused, 'amplitude_pending': 'none' if pending is None else pending,
             'reset_pending': reset_pending, 'resets': rig.resets,
             'anchor_sim_time': rig.stamp_ns(anchor_steps) * 1e-9,
@@ -423,6 +611,11 @@ class SimNode(Node):
             status.level = DiagnosticStatus.WARN
             status.message = (f'not keeping up: real_time_factor {settings["real_time_factor"]:g} '
                               f'requested, {achieved:.3g} achieved')
+            if window_dropped_s:
+                status.message += (f'; {window_dropped_s:.6g} s of simulation time dropped '
+                                   f'(backlog beyond catch_up_limit {schedule.max_lag:g} s)')
+            if missing:
+                status.message += f'; {missing} stamps missing since start'
         elif paused:
             status.level, status.message = DiagnosticStatus.OK, 'paused'
         else:
@@ -433,6 +626,9 @@ class SimNode(Node):
                 status.message = f"stationary (U' = {mean_speed:.3g})"
             else:
                 status.message = f'moving, St {strouhal:.4g}'
+        if conflict:
+            status.level = DiagnosticStatus.WARN
+            status.message = f'{conflict}; {status.message}'
         status.values = [KeyValue(key=key, value=_fmt(value)) for key, value in values.items()]
         array = DiagnosticArray(status=[status])
         _set_stamp(array.header.stamp, stamp)
@@ -454,30 +650,32 @@ class SimNode(Node):
 class _Window:
     """Pace bookkeeping between two diagnostics: the largest lag and any dropped steps."""
 
-    __slots__ = ('wall', 'steps', 'max_lag', 'dropped', 'published', 'late', 'busy')
+    __slots__ = ('wall', 'steps', 'max_lag', 'dropped', 'skipped', 'published', 'late', 'busy')
 
     def __init__(self, wall, steps):
         self.wall, self.steps, self.max_lag, self.dropped = wall, steps, 0.0, 0
-        self.published, self.late, self.busy = 0, 0.0, 0.0
+        self.skipped, self.published, self.late, self.busy = 0, 0, 0.0, 0.0
 
     def publish_rate(self, wall):
         elapsed = wall - self.wall
         return self.published / elapsed if elapsed > 0 else math.nan
 
-    def note(self, lag, dropped):
+    def note(self, lag):
         self.max_lag = max(self.max_lag, lag)
-        self.dropped += dropped
 
     def real_time_factor(self, wall, steps, steps_per_sim_second):
         elapsed = wall - self.wall
         return (steps - self.steps) / steps_per_sim_second / elapsed if elapsed > 0 else math.nan
 
-    def keeping_up(self, lag, period):
-        """Nothing dropped since the last diagnostics and (almost) no backlog left now.
+    def keeping_up(self, lag, period, paused=False):
+        """Nothing dropped or skipped since the last diagnostics and (almost) no backlog left
+        now (while paused: nothing skipped).
 
         A stall that was caught up does not count; ``max_lag`` reports it.
         """
-        return self.dropped == 0 and lag <= max(5.0 * period, 0.05)
+        if self.dropped or self.skipped:
+            return False
+        return paused or lag <= max(5.0 * period, 0.05)
 
 
 # --- command line ---------------------------------------------------------------------------
@@ -568,7 +766,14 @@ def _main(argv, stop):
         node.start()
         started = time.monotonic()
         while not stop.is_set() and context.ok():
-            executor.spin_once(timeout_sec=0.05)
+            try:
+                executor.spin_once(timeout_sec=0.05)
+            except Exception as error:   # whatever a request did, the rig runs on
+                if not context.ok():
+                    break
+                node.get_logger().error(
+                    f'a request failed and was dropped: {describe_exception(error)}; the rig '
+                    'runs on')
             if args.duration and time.monotonic() - started >= args.duration:
                 break
         stop.set()

@@ -2,7 +2,8 @@
 
 One table, :data:`SIM_PARAMETERS`, describes every parameter of the ``flapping_sim`` node; the
 node turns it into ROS ``ParameterDescriptor``s, and :class:`SimSettings` validates a complete
-set of values (each value, then the combinations: 1/dt an integer, the RK4 step stable).
+set of values (each value, then the combinations: dt divides a quarter stroke, the RK4 step
+stable).
 The nine aerodynamic constants come from :data:`flapping_ros.constants.CONSTANT_SPECS` (radians)
 and the rig's dimensions default to :class:`flapping_ros.rig.RigDimensions`.
 Dimensionless inputs follow the paper: M = mass, A = amplitude, Re_f = re_f (section 2.2).
@@ -13,7 +14,7 @@ import types
 
 from .constants import CONSTANT_SPECS, AeroConstants, check_constant
 from .errors import FlappingInputError
-from .integrate import PAPER_INITIAL_SPEED
+from .integrate import PAPER_INITIAL_SPEED, STEP_RULE, check_step
 from .return_map import rate_bound
 from .rig import RigDimensions
 
@@ -86,8 +87,8 @@ SIM_PARAMETERS = types.MappingProxyType({spec.name: spec for spec in (
                   1.0e-3, 1.0e3, read_only=True),
     ParameterSpec('density', _RIG.density, 'fluid density rho [kg/m^3]; read-only',
                   1.0e-3, 2.0e4, read_only=True),
-    ParameterSpec('dt', 1.0e-3, 'fixed RK4 physics step [flapping periods]; 1/dt must be an '
-                  'integer; read-only', 1.0e-5, 0.05, read_only=True),
+    ParameterSpec('dt', 1.0e-3, f'fixed RK4 physics step [flapping periods]; {STEP_RULE}; '
+                  'read-only', 1.0e-5, 0.05, read_only=True),
     ParameterSpec('publish_rate_hz', 1000.0, 'rate of odom, wrench/* and /clock [Hz, wall '
                   'clock]; live (does not change the trajectory)', 1.0, 2000.0),
     ParameterSpec('diagnostics_rate_hz', 2.0, 'rate of the diagnostics topic [Hz, wall '
@@ -121,12 +122,7 @@ class SimSettings:
         self._check_combinations()
 
     def _check_combinations(self):
-        dt = self['dt']
-        steps = round(1.0 / dt)
-        if abs(steps * dt - 1.0) > 1e-9:
-            raise FlappingInputError(
-                f'dt = {dt:g} must divide one flapping period exactly (1/dt an integer, '
-                'e.g. 0.001 or 0.002) so that every stroke starts on a step')
+        dt = check_step(self['dt'])     # every stroke start and reversal on a step
         ratio = self.step_rate_product()
         if not ratio <= RK4_STEP_RATE_LIMIT:
             raise FlappingInputError(
@@ -177,5 +173,5 @@ class SimSettings:
 
     @property
     def steps_per_period(self):
-        """Physics steps per flapping period, 1/dt (an integer)."""
+        """Physics steps per flapping period, 1/dt (an integer, a multiple of 4)."""
         return round(1.0 / self['dt'])

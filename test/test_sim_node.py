@@ -566,7 +566,7 @@ def test_bad_command_line_input_is_one_line(case, launch, tmp_path):
             'own_args': ['--duration', 'soon']}.get(case, [])
     expect = {'yaml': 'not valid YAML', 'missing': 'no such file', 'structure': 'mapping',
               'type': 're_f must be a number', 'range': 'amplitude = -1 is out of range',
-              'dt': 'divide one flapping period', 'ros_args': 'bad ROS arguments',
+              'dt': 'does not divide a quarter stroke', 'ros_args': 'bad ROS arguments',
               'own_args': '--duration'}[case]
     process = launch(cmd)
     assert process.wait(30) == 2

@@ -43,7 +43,7 @@ def test_defaults_are_the_papers_and_the_rig_dimensions():
     ('publish_rate_hz', 0.5, 'out of range'), ('publish_clock', 1, 'true or false'),
     ('alpha_s', 0.0, 'out of range'), ('delta_s', 2.0, 'out of range'),
     ('c_d_pi2_lr', -1.0, 'out of range'),
-    ('dt', 0.003, 'divide one flapping period'),
+    ('dt', 0.003, 'does not divide a quarter stroke'), ('dt', 1 / 30, 'quarter stroke'),
     ('mass', 1e-3, 'too large'),            # RK4 step unstable for so light a plate
     ('re_f_typo', 1.0, 'unknown parameter'),
 ])
