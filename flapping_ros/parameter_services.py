@@ -157,13 +157,13 @@ class ParameterServices:
 
 
 def guarded(node, name, callback):
-    """``callback`` for a service: an exception in it is logged in one line (with where it was
-    raised) and the request answered with the response as far as it got; it never reaches the
-    executor, so no request can end the node."""
-    def serve(request, response):
+    """``callback`` for a service, subscription or timer: an exception in it is logged in one
+    line (with where it was raised) and, for a service, the request is answered with the
+    response as far as it got; it never reaches the executor, so nothing can end the node."""
+    def serve(*args):
         try:
-            return callback(request, response)
+            return callback(*args)
         except Exception as error:
-            node.get_logger().error(f'{name} request failed: {describe_exception(error)}')
-            return response
+            node.get_logger().error(f'{name} callback failed: {describe_exception(error)}')
+            return args[1] if len(args) == 2 else None   # (request, response): the response
     return serve

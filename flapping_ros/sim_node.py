@@ -57,12 +57,13 @@ STEP_BUDGET_FRACTION = 0.85
 CATCH_UP_LIMIT = realtime.CATCH_UP_LIMIT
 #: How long a starting rig looks in the ROS graph for a node of its own name or another
 #: publisher on its odom topic before it publishes anything [s]. Discovery on one machine
-#: usually takes well under 0.5 s, but on a loaded machine it can take longer than this; a twin
-#: seen only later is reported by both rigs (a WARN log line and WARN diagnostics, see
-#: GRAPH_CHECK_PERIOD) rather than ended.
+#: usually takes well under 0.5 s, but on a loaded machine it can take longer than this. A twin
+#: of the same name found later is told apart by the ``started_at`` value of the diagnostics
+#: both publish on one topic: the newer one stops (exit 2). Another node's odom publisher found
+#: later is reported (a WARN log line and WARN diagnostics, see GRAPH_CHECK_PERIOD).
 DISCOVERY_WAIT = 1.0
 #: Seconds between two looks at the graph for a twin while running.
-GRAPH_CHECK_PERIOD = 2.0
+GRAPH_CHECK_PERIOD = 1.0
 #: Seconds between status lines in the log, and between "cannot keep up" warnings.
 STATUS_PERIOD = 5.0
 WARN_PERIOD = 5.0
@@ -115,6 +116,14 @@ def _set_stamp(stamp, nanoseconds):
     stamp.sec, stamp.nanosec = divmod(int(nanoseconds), 1_000_000_000)
 
 
+_UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'   # rmw's name for an endpoint whose node is not known
+
+
+def _twin_message(found):
+    return (f'{"; ".join(found)}: one rig per name and per topic set; start this one in its '
+            'own namespace (-r __ns:=/rig2) or on another ROS_DOMAIN_ID')
+
+
 def _join(namespace, name):
     return f'{namespace.rstrip("/")}/{name}'
 
@@ -162,6 +171,8 @@ class SimNode(Node):
         self._next_warning = 0.0
         self._fqn = self.get_fully_qualified_name()
         self._graph_conflict = None
+        self.refused = None   # why this rig stopped for a twin found after its start
+        self._started_at = time.time()   # UNIX s; diagnostics `started_at` (twins: see above)
         self._refuse_twins()
 
         self._odom_pub = self.create_publisher(Odometry, 'odom', STREAM_QOS)
@@ -182,6 +193,8 @@ class SimNode(Node):
         self.add_post_set_parameters_callback(self._apply)
         self._publish_parameters(self._rig.effective, self._rig.stamp_ns())
         self.create_timer(GRAPH_CHECK_PERIOD, guarded(self, 'graph check', self._watch_graph))
+        self.create_subscription(DiagnosticArray, 'diagnostics', guarded(
+            self, 'diagnostics', lambda message: self._on_diagnostics(message)), 10)
         self._thread = threading.Thread(target=self._run, name='flapping_sim_pacing',
                                         daemon=True)
 
@@ -202,42 +215,71 @@ class SimNode(Node):
             raise FlappingInputError(f'bad start-up parameter: {error}') from None
 
     def _conflicts(self):
-        """What else in the ROS graph claims this rig's name or odom topic (list of lines)."""
+        """What else in the ROS graph claims this rig's name or odom topic.
+
+        Returns (lines, complete): ``complete`` is False while a publisher's node name is not
+        known yet (the endpoint is often discovered before its node's name).
+        """
         found = []
         same = [(ns, name) for name, ns in self.get_node_names_and_namespaces()
                 if _join(ns, name) == self._fqn]
         topic = self.resolve_topic_name('odom')
         publishers = self.get_publishers_info_by_topic(topic)
-        own = [p for p in publishers if _join(p.node_namespace, p.node_name) == self._fqn]
-        if len(same) > 1 or len(own) > int(hasattr(self, '_odom_pub')):
+        names = [_join(p.node_namespace, p.node_name) for p in publishers]
+        unknown = sum(name.endswith(_UNKNOWN_NODE) for name in names)
+        own = names.count(self._fqn) - int(hasattr(self, '_odom_pub'))
+        if len(same) > 1 or own > 0:
             found.append(f'a node named {self._fqn} is already running on this ROS domain')
-        others = sorted({_join(p.node_namespace, p.node_name) for p in publishers} - {self._fqn})
-        if others:
+        others = sorted(set(names) - {self._fqn})
+        others = [name for name in others if not name.endswith(_UNKNOWN_NODE)] + (
+            ['not yet known'] if unknown else [])
+        if others and (own <= 0 or [o for o in others if o != 'not yet known']):
             found.append(f'{topic} already has a publisher (node {", ".join(others)})')
-        return found
+        return found, not unknown
 
     def _refuse_twins(self):
         """Before publishing: refuse to start (FlappingInputError) when another node of this
         name or another odom publisher is seen within DISCOVERY_WAIT."""
         deadline = time.monotonic() + DISCOVERY_WAIT
         while True:
-            found = self._conflicts()
-            if found:
-                raise FlappingInputError(
-                    f'{"; ".join(found)}: one rig per name and per topic set; start this one '
-                    'in its own namespace (-r __ns:=/rig2) or on another ROS_DOMAIN_ID')
-            if time.monotonic() >= deadline or self._stop.wait(0.05):
+            found, complete = self._conflicts()
+            now = time.monotonic()
+            if found and (complete or now >= deadline + DISCOVERY_WAIT):
+                raise FlappingInputError(_twin_message(found))
+            if (now >= deadline and not found) or self._stop.wait(0.05):
                 return
 
     def _watch_graph(self):
-        """Timer: a twin that discovery showed only after the start is reported, loudly."""
-        found = '; '.join(self._conflicts())
+        """Timer: a twin or another odom publisher that discovery showed only after the start
+        is reported, loudly (which twin stops is decided by :meth:`_on_diagnostics`)."""
+        found, complete = self._conflicts()
+        if found and not complete:
+            return   # (look again when the node's name is known)
+        text = '; '.join(found)
         with self._lock:
-            before, self._graph_conflict = self._graph_conflict, found or None
-        if found and found != before:
+            before, self._graph_conflict = self._graph_conflict, text or None
+        if found and text != before:
             self.get_logger().warning(
-                f'{found}: two rigs answer the same requests and publish on the same topics; '
+                f'{text}: two rigs answer the same requests and publish on the same topics; '
                 'stop one of them (one rig per name and per topic set)')
+
+    def _on_diagnostics(self, message):
+        """Diagnostics on this rig's topic from a node of the same name that started earlier:
+        this rig is the newcomer and stops (exit 2)."""
+        for status in message.status:
+            if status.hardware_id != self._fqn or self.refused:
+                continue
+            values = {kv.key: kv.value for kv in status.values}
+            try:
+                other = float(values.get('started_at', 'nan'))
+            except ValueError:
+                continue
+            if other < self._started_at:
+                self.refused = _twin_message(
+                    [f'a node named {self._fqn} is already running on this ROS domain '
+                     f'(started {self._started_at - other:.3g} s before this one)'])
+                self.get_logger().error(self.refused + '; stopping this one')
+                self._stop.set()
 
     def start(self):
         """Start the pacing thread (publishing)."""
@@ -249,6 +291,7 @@ class SimNode(Node):
             f'real_time_factor {s["real_time_factor"]:g}')
         with self._lock:
             now = time.monotonic()
+            self._started_at = time.time()
             self._reanchor(now)
             self._next_diagnostics = now + 1.0 / s['diagnostics_rate_hz']
         self._thread.start()
@@ -605,6 +648,7 @@ class SimNode(Node):
             'reset_pending': reset_pending, 'resets': rig.resets,
             'anchor_sim_time': rig.stamp_ns(anchor_steps) * 1e-9,
             'anchor_wall_time': anchor_wall + self._wall_offset,
+            'started_at': self._started_at,
         }
         status = DiagnosticStatus(name=f'{self._fqn}: rig', hardware_id=self._fqn)
         if not keeping_up:
@@ -779,6 +823,8 @@ def _main(argv, stop):
         stop.set()
         node.join()
         node.get_logger().info(node.summary())
+        if node.refused:
+            return _fail(prog, node.refused)
         return 1 if node.failed else 0
     finally:
         stop.set()
