@@ -567,11 +567,13 @@ class SimNode(Node):
             with self._lock:
                 self._missing_stamps += 1
                 self._window.skipped += 1
-                if self._gap_from is None:
+                opened = self._gap_from is None
+                if opened:
                     self._gap_from = self._last_published_ns
-            self.get_logger().warning(
-                f'could not publish the state at t = {sample.stamp_ns * 1e-9:.6f} s '
-                f'({type(error).__name__}: {error}); counted in missing_stamps')
+            if opened:   # (one line per gap here, one when it closes)
+                self.get_logger().warning(
+                    f'could not publish the state at t = {sample.stamp_ns * 1e-9:.6f} s '
+                    f'({describe_exception(error)}); counted in missing_stamps')
             return
         gap = None
         with self._lock:

@@ -153,3 +153,62 @@ def test_a_stall_beyond_the_limit_is_flagged_and_leaves_no_hole(launch, stamp_pr
     assert limit <= float(kv['dropped_sim_time']) <= 1.6 + 0.5
     assert kv['missing_stamps'] == '0'
     assert rig.proc.poll() is None
+
+
+def test_a_state_that_cannot_be_published_is_counted_exactly(ros_domain):
+    """In process: the node's odom publisher refuses the states in [100, 130) ms (an injected
+    fault in front of the real rclpy publisher); those 15 stamps (500 Hz) are counted."""
+    import os
+    from flapping_ros.node_runtime import init_context
+    from flapping_ros.sim_node import SimNode
+
+    os.environ['ROS_DOMAIN_ID'] = str(ros_domain)
+    try:
+        context = init_context('sim', ['--ros-args', '-p', 'publish_rate_hz:=500.0',
+                                       '-p', 'diagnostics_rate_hz:=20.0'])
+    finally:
+        del os.environ['ROS_DOMAIN_ID']
+    stop = threading.Event()
+    node = SimNode(stop, context)
+    refused, diagnostics = [], []
+
+    class Refusing:
+        def __init__(self, publisher):
+            self.publisher = publisher
+
+        def publish(self, message):
+            stamp = message.header.stamp.sec * 10**9 + message.header.stamp.nanosec
+            if 100 * MS <= stamp < 130 * MS:
+                refused.append(stamp)
+                raise RuntimeError('injected publish failure')
+            self.publisher.publish(message)
+
+    node._odom_pub = Refusing(node._odom_pub)
+    listener = rclpy.create_node('stall_listener', context=context)
+    listener.create_subscription(
+        DiagnosticArray, '/diagnostics',
+        lambda m: diagnostics.append((m.status[0].level,
+                                      {kv.key: kv.value for kv in m.status[0].values})), 100)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    executor.add_node(listener)
+    try:
+        node.start()
+        deadline = time.monotonic() + 20
+        while not any(float(kv['sim_time']) > 0.3 for _, kv in diagnostics):
+            assert time.monotonic() < deadline and not node.failed
+            executor.spin_once(timeout_sec=0.05)
+    finally:
+        stop.set()
+        node.join()
+        executor.shutdown()
+        listener.destroy_node()
+        node.destroy_node()
+        context.try_shutdown()
+    assert refused == list(range(100 * MS, 130 * MS, 2 * MS))
+    kv = diagnostics[-1][1]
+    assert int(kv['missing_stamps']) == len(refused) == 15
+    assert (float(kv['last_gap_from']), float(kv['last_gap_to'])) == (0.098, 0.13)
+    # At once: a WARN report stamped at the first state after the gap, keeping_up false.
+    at_gap = [d for d in diagnostics if d[1]['sim_time'] == repr(0.13)]
+    assert at_gap and at_gap[0][0] == b'\x01' and at_gap[0][1]['keeping_up'] == 'false'
