@@ -144,7 +144,8 @@ class SimNode(Node):
     """The live rig (see module docstring). ``stop`` is set when the node should end."""
 
     def __init__(self, stop, context=None):
-        super().__init__(NODE_NAME, context=context, start_parameter_services=False)
+        super().__init__(NODE_NAME, context=context, start_parameter_services=False,
+                         automatically_declare_parameters_from_overrides=True)
         self._stop = stop
         self._failed = False
         self._lock = threading.RLock()
@@ -200,15 +201,22 @@ class SimNode(Node):
 
     # --- start-up -------------------------------------------------------------------------
     def _settings_from_overrides(self):
-        """The requested settings from --params-file / -p, validated (FlappingInputError)."""
-        overrides = getattr(self, '_parameter_overrides', {})  # rclpy: parsed -p and files
+        """The requested settings from --params-file / -p, validated (FlappingInputError).
+
+        Public rclpy API only: the node is created with
+        ``automatically_declare_parameters_from_overrides``, so every override is a declared
+        parameter here; each of ours is read back and undeclared (to be declared again with
+        its descriptor and the validated value), an unknown one is warned about and undeclared.
+        """
         values = {}
-        for name, parameter in overrides.items():
+        for name in self.list_parameters([], 0).names:
             if name in SIM_PARAMETERS:
-                values[name] = parameter.value
+                values[name] = self.get_parameter(name).value
+                self.undeclare_parameter(name)
             elif name not in _RCLPY_PARAMETERS and not name.startswith('qos_overrides.'):
                 self.get_logger().warning(
                     f'ignoring unknown parameter {name!r}; known: {", ".join(SIM_PARAMETERS)}')
+                self.undeclare_parameter(name)
         try:
             return SimSettings(values)
         except FlappingInputError as error:
