@@ -819,15 +819,19 @@ def _main(argv, stop):
         executor.add_node(node)
         node.start()
         started = time.monotonic()
+        failures, next_report = 0, 0.0
         while not stop.is_set() and context.ok():
             try:
                 executor.spin_once(timeout_sec=0.05)
             except Exception as error:   # whatever a request did, the rig runs on
                 if not context.ok():
                     break
-                node.get_logger().error(
-                    f'a request failed and was dropped: {describe_exception(error)}; the rig '
-                    'runs on')
+                failures += 1
+                if time.monotonic() >= next_report:   # (a repeating failure: one line per 5 s)
+                    next_report = time.monotonic() + WARN_PERIOD
+                    node.get_logger().error(
+                        f'a request failed and was dropped: {describe_exception(error)} '
+                        f'({failures} so far); the rig runs on')
             if args.duration and time.monotonic() - started >= args.duration:
                 break
         stop.set()
