@@ -32,6 +32,9 @@ TYPE_NAMES = {ParameterType.PARAMETER_NOT_SET: 'not set', ParameterType.PARAMETE
               ParameterType.PARAMETER_STRING_ARRAY: 'string array'}
 #: A reason longer than this is cut (a reason never repeats a huge value).
 MAX_REASON = 300
+#: More parameters than this in one set request are refused (the node holds its rig still
+#: while it applies one request, so a request must stay short).
+MAX_PER_REQUEST = 100
 
 
 def _short(text):
@@ -102,7 +105,17 @@ class ParameterServices:
                 1 if atomically else len(parameters))
 
     # --- services -------------------------------------------------------------------------
+    def _too_many(self, request):
+        if len(request.parameters) <= MAX_PER_REQUEST:
+            return None
+        return _refused(f'{len(request.parameters)} parameters in one request; at most '
+                        f'{MAX_PER_REQUEST}')
+
     def _set(self, request, response):
+        refused = self._too_many(request)
+        if refused is not None:
+            response.results = [refused] * len(request.parameters)
+            return response
         with self._scope():
             for message in request.parameters:
                 checked = self.check(message)
@@ -113,6 +126,10 @@ class ParameterServices:
         return response
 
     def _set_atomically(self, request, response):
+        refused = self._too_many(request)
+        if refused is not None:
+            response.result = refused
+            return response
         with self._scope():
             parameters = []
             for message in request.parameters:

@@ -108,6 +108,11 @@ def test_malformed_requests_are_refused_by_name_while_the_rig_runs_on(launch, cl
         ParameterMsg(name='re_f', value=double(300.0)),
         ParameterMsg(name='mass', value=value(10))]).result
     assert not result.successful and 'mass' in result.reason
+    # A request too long to apply while the rig waits is refused as a whole.
+    results = client.call(SetParameters, parameters=[
+        ParameterMsg(name='re_f', value=double(300.0))] * 5000).results
+    assert len(results) == 5000 and not any(r.successful for r in results)
+    assert 'at most 100' in results[0].reason
     # Nothing changed, nothing was declared or undeclared, and the rig still publishes.
     assert client.get('re_f', 'mass', 'dt', 'publish_clock') == [1e4, 1.0, 1e-3, True]
     names = client.call(ListParameters).result.names
