@@ -57,10 +57,11 @@ STEP_BUDGET_FRACTION = 0.85
 CATCH_UP_LIMIT = realtime.CATCH_UP_LIMIT
 #: How long a starting rig looks in the ROS graph for a node of its own name or another
 #: publisher on its odom topic before it publishes anything [s]. Discovery on one machine
-#: usually takes well under 0.5 s, but on a loaded machine it can take longer than this. A twin
-#: of the same name found later is told apart by the ``started_at`` value of the diagnostics
-#: both publish on one topic: the newer one stops (exit 2). Another node's odom publisher found
-#: later is reported (a WARN log line and WARN diagnostics, see GRAPH_CHECK_PERIOD).
+#: usually takes well under 0.5 s, but on a loaded machine it can take longer than this. A rig
+#: found later (same name, or on this rig's odom topic, in the same namespace) is told apart by
+#: the ``started_at`` value of the diagnostics both publish on one topic: the newer one stops
+#: (exit 2). Any other odom publisher found later is reported (a WARN log line and WARN
+#: diagnostics, see GRAPH_CHECK_PERIOD).
 DISCOVERY_WAIT = 1.0
 #: Seconds between two looks at the graph for a twin while running.
 GRAPH_CHECK_PERIOD = 1.0
@@ -272,20 +273,33 @@ class SimNode(Node):
                 'stop one of them (one rig per name and per topic set)')
 
     def _on_diagnostics(self, message):
-        """Diagnostics on this rig's topic from a node of the same name that started earlier:
-        this rig is the newcomer and stops (exit 2)."""
+        """Diagnostics on this rig's topic from a rig that started earlier and, by the graph,
+        is a node of this name or publishes on this rig's odom topic (so not a replayed
+        recording): this rig is the newcomer and stops (exit 2)."""
         for status in message.status:
-            if status.hardware_id != self._fqn or self.refused:
-                continue
             values = {kv.key: kv.value for kv in status.values}
             try:
                 other = float(values.get('started_at', 'nan'))
             except ValueError:
                 continue
-            if other < self._started_at:
-                self.refused = _twin_message(
-                    [f'a node named {self._fqn} is already running on this ROS domain '
-                     f'(started {self._started_at - other:.3g} s before this one)'])
+            if self.refused or not other < self._started_at:
+                continue
+            before = f'started {self._started_at - other:.3g} s before this one'
+            if status.hardware_id == self._fqn:
+                twins = sum(_join(ns, name) == self._fqn
+                            for name, ns in self.get_node_names_and_namespaces())
+                if twins > 1:
+                    self.refused = _twin_message(
+                        [f'a node named {self._fqn} is already running on this ROS domain '
+                         f'({before})'])
+            else:
+                topic = self.resolve_topic_name('odom')
+                if status.hardware_id in {_join(p.node_namespace, p.node_name) for p in
+                                          self.get_publishers_info_by_topic(topic)}:
+                    self.refused = _twin_message(
+                        [f'{topic} already has a publisher (node {status.hardware_id}, '
+                         f'{before})'])
+            if self.refused:
                 self.get_logger().error(self.refused + '; stopping this one')
                 self._stop.set()
 

@@ -63,9 +63,9 @@ class StampProbe:
 
     def close(self):
         self.executor.shutdown(timeout_sec=2)
+        self._thread.join(5)
         self.node.destroy_node()
         self.context.try_shutdown()
-        self._thread.join(5)
 
 
 @pytest.fixture
