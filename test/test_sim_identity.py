@@ -35,7 +35,8 @@ def test_a_second_rig_of_the_same_name_or_on_the_same_odom_topic_refuses_to_star
         # the remap puts it back on /odom).
         line = refused_line(start(launch, '-r', '__node:=flapping_sim2', '-r', 'odom:=/odom',
                                   '-p', 'publish_clock:=false'))
-        assert '/odom already has a publisher (node /flapping_sim)' in line
+        # (', started N s before this one' when discovery was slower than DISCOVERY_WAIT)
+        assert '/odom already has a publisher (node /flapping_sim' in line
         assert 'a node named' not in line
         # The first rig ran on all the while; a rig in its own namespace starts.
         count = len(probe.stamps)
