@@ -13,8 +13,10 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSPro
 
 from .errors import FlappingInputError
 
-#: Reader history depth: a full second of a 1 kHz topic can wait while the recorder is busy.
-RECORD_DEPTH = 1000
+#: Reader history depth: at least the rig's own stream history (sim_node.STREAM_DEPTH: twice
+#: its one-second catch-up burst at the highest publish rate), so that a catch-up burst that
+#: reaches a recorder which is itself behind is not overwritten in the reader's history.
+RECORD_DEPTH = 4000
 #: Republishing depth when the bag does not know the publisher's (DDS does not advertise it).
 REPLAY_DEPTH = 1000
 
