@@ -316,8 +316,14 @@ def test_trajectory_does_not_depend_on_publish_rate(launch, probe):
     slow.wait_ready()
     slow.wait_sim_time(slow.odom[0][1] * 1e-9 + 8.0)
     fast.wait_sim_time(slow.odom[-1][1] * 1e-9)
+    # Each probe may have joined its rig late (discovery under load), so at least 3 sim
+    # seconds of /fast are awaited before the rates are compared.
+    fast.wait_sim_time(fast.odom[0][1] * 1e-9 + 3.0)
     a, b = fast.odom_array(), slow.odom_array()
-    assert len(a[0]) > 5 * len(b[0]) > 5 * 30
+    assert len(b[0]) > 30
+    # stamps per simulated second: 400 / 4 on /fast, 37 / 4 on /slow
+    assert (len(a[1]) - 1) / np.ptp(a[1]) * 1e9 == pytest.approx(100.0, rel=0.02)
+    assert (len(b[1]) - 1) / np.ptp(b[1]) * 1e9 == pytest.approx(9.25, rel=0.02)
     # 10 steps per tick on /fast, 108.1 on /slow: the same states at the same stamps, bit for
     # bit, as one offline run of the same fixed steps.
     offline = LiveRig(SimSettings().replace(re_f=300.0, initial_speed=0.5))
