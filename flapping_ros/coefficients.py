@@ -37,7 +37,14 @@ class ScalarMath:
     hypot = staticmethod(math.hypot)
     arctan2 = staticmethod(math.atan2)
     abs = staticmethod(abs)
+    exp = staticmethod(math.exp)
+    expm1 = staticmethod(math.expm1)
+    copysign = staticmethod(math.copysign)
     pi = math.pi
+
+    @staticmethod
+    def clip(value, low, high):
+        return min(max(value, low), high)
 
     @staticmethod
     def asarray(value, dtype=float):
@@ -60,8 +67,40 @@ def fold_half_turn(alpha):
     return alpha - math.pi * (alpha > HALF_PI) + math.pi * (alpha <= -HALF_PI)
 
 
-def _raw_blend(abs_alpha, c, xp=np):
-    return 0.5 * (1.0 - xp.tanh((abs_alpha - c.alpha_s) / c.delta_s))
+#: Blend arguments are clipped to +-BLEND_CLIP delta_S: there the logistic is 0 or 1 to far below
+#: rounding (exp(-2 BLEND_CLIP) ~ 1e-35), and no division by a tiny delta_S can overflow.
+BLEND_CLIP = 40.0
+
+
+def _logistic(u, xp=np):
+    """1 / (1 + exp(-u)) with full relative precision on both tails, no overflow."""
+    e = xp.exp(-xp.abs(u))
+    return ((u >= 0) + (u < 0) * e) / (1.0 + e)
+
+
+def _blend_from_angles(abs_alpha, complement, c, xp=np):
+    """f~(|alpha|) from |alpha| and its complement beta = pi/2 - |alpha| (both in [0, pi/2]).
+
+    With z = 2 (|alpha| - alpha_S) / delta_S the paper's blend is f = 1 / (1 + e^z), and the
+    renormalised one is exactly f~ = (f - f(pi/2)) / (1 - f(pi/2)) = (1 - e^{-2 beta/delta_S})
+    / (1 + e^z): no difference of nearly equal numbers, so it keeps its relative precision as
+    beta -> 0 (a plate almost at rest, v_x << v_y), and, with the arguments clipped, no
+    overflow for any delta_S > 0 (a tiny delta_S is a step at alpha_S).
+    """
+    width = c.delta_s
+    limit = BLEND_CLIP * width
+    z = 2.0 * xp.clip(abs_alpha - c.alpha_s, -limit, limit) / width
+    gap = 2.0 * xp.clip(complement, 0.0, limit) / width
+    return -xp.expm1(-gap) * _logistic(-z, xp)
+
+
+def blend_from_components(abs_vx, abs_vy, c=PAPER, xp=np):
+    """f~ of eq. 2.4 for the velocity (|v_x|, |v_y|): |alpha| = arctan(|v_y|/|v_x|) [-].
+
+    Both angles come from arctan2 of the components, so the complement beta = arctan(|v_x|/|v_y|)
+    is accurate even when v_x/v_y is below rounding of pi/2 (see :func:`_blend_from_angles`).
+    """
+    return _blend_from_angles(xp.arctan2(abs_vy, abs_vx), xp.arctan2(abs_vx, abs_vy), c, xp)
 
 
 def stall_blend(alpha, c=PAPER, xp=np):
@@ -73,10 +112,16 @@ def stall_blend(alpha, c=PAPER, xp=np):
 
 
 def stall_blend_slope_at_normal(c=PAPER):
-    """d f~ / d|alpha| at |alpha| = pi/2 [1/rad] (enters the exact Floquet rate, stability.py)."""
-    x = (HALF_PI - c.alpha_s) / c.delta_s
-    f_end = _raw_blend(HALF_PI, c, ScalarMath)
-    return -0.5 / (c.delta_s * math.cosh(x) ** 2) / (1.0 - f_end)
+    """d f~ / d|alpha| at |alpha| = pi/2 [1/rad] (enters the exact Floquet rate, stability.py).
+
+    Exactly -(2/delta_S) / (1 + exp(2 (pi/2 - alpha_S)/delta_S)), evaluated in logarithms so
+    that it underflows to 0 (never overflows) for a narrow stall.
+    """
+    x = 2.0 * (HALF_PI - c.alpha_s) / c.delta_s if c.delta_s > 1e-300 else math.inf
+    if x > 1400.0:
+        return 0.0  # below the smallest float: exp(-1400) < 1e-600
+    log_tail = -x - math.log1p(math.exp(-x)) if x > 0 else -math.log1p(math.exp(x))
+    return -math.exp(math.log(2.0) - math.log(c.delta_s) + log_tail)
 
 
 def skin_friction_drag(re, c=PAPER, xp=np):
@@ -99,8 +144,8 @@ def _separated_lift(a, c, xp):
 
 
 def _blend_folded(a, c, xp):
-    f_end = _raw_blend(HALF_PI, c, ScalarMath)
-    return (_raw_blend(xp.abs(a), c, xp) - f_end) / (1.0 - f_end)
+    abs_a = xp.abs(a)
+    return _blend_from_angles(abs_a, HALF_PI - abs_a, c, xp)
 
 
 def attached_lift(alpha, c=PAPER, xp=np):

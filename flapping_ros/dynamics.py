@@ -16,8 +16,8 @@ This module has the only copy of the equations; every tool calls it.
 """
 import numpy as np
 
-from .coefficients import (HALF_PI, ScalarMath, _attached_lift, _blend_folded,
-                           _separated_lift, fold_half_turn, stall_blend_slope_at_normal)
+from .coefficients import (HALF_PI, ScalarMath, blend_from_components, fold_half_turn,
+                           stall_blend_slope_at_normal)
 from .constants import PAPER
 
 TWO_PI = 2.0 * np.pi
@@ -44,12 +44,21 @@ def instantaneous_reynolds(vx, vy, re_f, amplitude, xp=np):
 
 
 def _force_products(vx, vy, re_f, amplitude, c, xp):
-    """|v| C_L and |v| C_D of eq. 2.4 with the 1/Re, 1/sqrt(Re) terms multiplied out (finite at v=0)."""
+    """|v| C_L and |v| C_D of eq. 2.4 with the 1/Re, 1/sqrt(Re) terms multiplied out (finite at v=0).
+
+    The trigonometric functions of the folded attack angle are written with the components
+    (|v| sin alpha = v_y sgn v_x, |v| sin 2 alpha = 2 v_x v_y / |v|, sin^2 alpha = v_y^2/|v|^2),
+    so every term keeps its relative precision for any v_x/v_y: near rest (v_x -> 0) the lift
+    is ~ 2 C_L^{pi/4} v_x exactly, where sin(2 arctan2(v_y, v_x)) would be rounding noise once
+    v_x/v_y < 1e-16. At v = 0 every product is 0.
+    """
     speed = xp.hypot(vx, vy)
-    alpha = attack_angle(vx, vy, xp)
-    f = _blend_folded(alpha, c, xp)
-    sin2 = xp.sin(alpha) ** 2
-    speed_cl = speed * (f * _attached_lift(alpha, c, xp) + (1.0 - f) * _separated_lift(alpha, c, xp))
+    inverse = (speed != 0) / (speed + (speed == 0))  # 1/|v|, and 0 at v = 0
+    abs_vx, abs_vy = xp.abs(vx), xp.abs(vy)
+    f = blend_from_components(abs_vx, abs_vy, c, xp)
+    sin2 = (vy * inverse) ** 2
+    speed_cl = (f * c.c_l_i * xp.copysign(1.0, vx) * vy
+                + (1.0 - f) * c.c_l_pi4 * 2.0 * vx * vy * inverse)
     speed_cd_attached = (c.c_d_0_ft * speed + c.c_d_0_sf * xp.sqrt(speed * amplitude / re_f)
                          + c.c_d_i * sin2 * speed)
     speed_cd_separated = (c.c_d_pi2_hr * speed + c.c_d_pi2_lr * amplitude / re_f) * sin2

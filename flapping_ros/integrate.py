@@ -5,8 +5,9 @@
 * :func:`run_until_settled` is the brute-force terminal state: integrate stroke after stroke
   until the stroke-averaged speed has converged (what one would do without the return map);
   the paper's stepwise sweeps (hysteresis.py) are made of such runs.
-* :class:`FixedStepStepper` advances one plate by fixed dimensionless steps with classical RK4;
-  the live rig uses it, and :func:`rk4` is the same scheme for batches of plates.
+* :class:`FixedStepStepper` advances one plate by fixed dimensionless steps with classical RK4,
+  the steps next to each stroke reversal in a stretched time (:func:`reversal_step`), so it
+  stays fourth order near rest; the live rig uses it. :func:`rk4` is plain RK4 for batches.
 """
 import dataclasses
 import math
@@ -48,6 +49,53 @@ def rk4_step(accel, t, x, v, dt, jacobian=None):
                                   + jacobian(t + dt) * v4)
     v_new = v + (dt / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
     return x_new, v_new
+
+
+#: RK4 substeps, in a stretched time, of each step that begins or ends at a stroke reversal.
+REVERSAL_SUBSTEPS = 8
+
+
+def reversal_step(accel, t, x, v, dt, reversal_at_end, substeps=REVERSAL_SUBSTEPS):
+    """One step [t, t + dt] with a stroke reversal (v_y' = 0) at its end or its start.
+
+    Why: at the reversal the attack angle of a slow plate swings through 180 deg within
+    |t' - t_r| ~ |v_x'| / (4 pi^2 A) periods. At t_r itself the flow is edgewise (alpha = 0,
+    attached), so the low-Re normal drag C_D^{pi/2,LR} A/Re_f that dominates the linear rate
+    there is absent, while it acts everywhere outside that window. Classical RK4 samples the
+    force at both ends of a step with weight dt/6, so near rest (window << dt) it gives the
+    window a weight dt/6 instead of ~|v_x'|/(4 pi^2 A): an O(dt) error (first order) in the
+    stroke multiplier, ~dt/3 x C_D^{pi/2,LR} A/(2 M Re_f) per half stroke.
+    The fix: integrate such a step in s in [0, 1] with t' = t_r -+ dt (1 - s)^2 (resp.
+    t_r + dt s^2), ``substeps`` RK4 steps in s. The Jacobian dt'/ds vanishes at the reversal,
+    so the sample there gets zero weight, and the substeps shrink towards it (the finest is
+    dt/substeps^2), resolving the window when it is not negligible. Returns (x, v) at t + dt.
+    """
+    h = 1.0 / substeps
+    if reversal_at_end:
+        t_r = t + dt
+
+        def jacobian(s):
+            return 2.0 * dt * (1.0 - s)
+
+        def stretched(s, vel):
+            return accel(t_r - dt * (1.0 - s) ** 2, vel) * (2.0 * dt * (1.0 - s))
+    else:
+        t_r = t
+
+        def jacobian(s):
+            return 2.0 * dt * s
+
+        def stretched(s, vel):
+            return accel(t_r + dt * s * s, vel) * (2.0 * dt * s)
+    for j in range(substeps):
+        x, v = rk4_step(stretched, j * h, x, v, h, jacobian)
+    return x, v
+
+
+def is_stroke_reversal(t):
+    """True if t' [periods] is a stroke reversal t' = 1/4 + k/2 (v_y' = 0), to 1e-9."""
+    r = 2.0 * t - 0.5
+    return abs(r - round(r)) <= 1e-9 * max(1.0, abs(r))
 
 
 def rk4(accel, t0, x0, v0, dt, n_steps, jacobian=None):
@@ -207,10 +255,20 @@ class FixedStepStepper:
                                        self.constants, ScalarMath)
 
     def step(self, n=1):
-        """Advance ``n`` steps; returns (t', x', v_x')."""
-        x, v = self.x, self.vx
+        """Advance ``n`` steps; returns (t', x', v_x').
+
+        Steps that begin or end at a stroke reversal use :func:`reversal_step` (fourth order
+        also near rest); all others are classical RK4.
+        """
+        x, v, dt = self.x, self.vx, self.dt
         for _ in range(n):
-            x, v = rk4_step(self._accel, self.t, x, v, self.dt)
+            t = self.t
+            if is_stroke_reversal(t + dt):
+                x, v = reversal_step(self._accel, t, x, v, dt, True)
+            elif is_stroke_reversal(t):
+                x, v = reversal_step(self._accel, t, x, v, dt, False)
+            else:
+                x, v = rk4_step(self._accel, t, x, v, dt)
             self.steps += 1
         self.x, self.vx = x, v
         return self.t, self.x, self.vx

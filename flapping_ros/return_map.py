@@ -66,7 +66,7 @@ def _steps_for_bound(bound, minimum=DEFAULT_STEPS):
 
 
 #: Largest time stretch: steps near stroke reversal are (1 - MAX_WARP) times the mean step.
-MAX_WARP = 0.9
+MAX_WARP = 1.0
 
 
 def time_warp(v0, amplitude):
@@ -154,39 +154,126 @@ def _refine_roots(lo, hi, g_lo, g_hi, mass, amplitude, re_f, c, n_steps, iterati
     return v, slope, mean[0]
 
 
+#: Input limits of the solvers (the paper: A/M in [0.01, 100], Re_f in [10, 1e5]). Beyond A/M =
+#: 1e3 the plate relaxes within M/A << 1 period and the fixed-step map needs > 6000 steps per
+#: half stroke (steps grow like A/M); solve then takes minutes. Re_f is not limited above
+#: (the model has a finite high-Re limit); below RE_F_FLOOR the stationary state is so stable
+#: that no flight can exist (checked at RE_F_FLOOR, see :func:`flight_branches`).
+MASS_RATIO_LIMITS = (1e-3, 1e3)
+RE_F_LIMITS = (1e-6, 1e12)
+RE_F_FLOOR = 10.0
+#: Below this speed (times A) the state is carried by the linear growth (see terminal_state).
+LINEAR_SPEED = 1e-6
+
+
+def check_solver_inputs(mass, amplitude, re_f):
+    """Validate (M, A, Re_f) for the solvers: finite, > 0, A/M and Re_f inside the limits.
+
+    Raises FlappingInputError with one line naming the limit (the CLI exits 2 on it).
+    """
+    mass, amplitude, re_f = check_inputs(mass, amplitude, re_f)
+    ratio = amplitude / mass
+    low, high = MASS_RATIO_LIMITS
+    if not low <= ratio <= high:
+        raise FlappingInputError(
+            f'A/M = {ratio:g} is outside the solver\'s range [{low:g}, {high:g}] (the paper '
+            f'covers [0.01, 100]); beyond it the plate relaxes within M/A periods and the '
+            f'half-stroke map needs > {int(5.7 * high)} steps per half stroke')
+    low, high = RE_F_LIMITS
+    if not low <= re_f <= high:
+        raise FlappingInputError(
+            f're_f = {re_f:g} is outside the solver\'s range [{low:g}, {high:g}]')
+    return mass, amplitude, re_f
+
+
+def _fold_pairs(speeds, ratio, evaluate):
+    """Brackets of fixed-point pairs hidden between grid points (just above a fold).
+
+    By the structure of the branches (:mod:`flapping_ros.bifurcation`: each speed is a fixed
+    point at exactly one Re_f = R(v), a fold is a local minimum (or maximum) of R), at fixed
+    Re_f two fixed points close to a fold exist exactly where r(v) = P(v)/v has a local
+    maximum above 1 (resp. minimum below 1) between them. So every interior local maximum of
+    r on the grid that is still below 1 (minimum above 1) is refined by Brent's method on
+    ln v; if the refined extremum crosses 1, its two sides are brackets.
+    Returns a list of (lo, hi, g_lo, g_hi) with g = P(v) - v.
+    """
+    from scipy.optimize import minimize_scalar
+
+    out = []
+    for i in range(1, speeds.size - 1):
+        is_max = ratio[i] >= ratio[i - 1] and ratio[i] >= ratio[i + 1] and ratio[i] < 1.0
+        is_min = ratio[i] <= ratio[i - 1] and ratio[i] <= ratio[i + 1] and ratio[i] > 1.0
+        if not (is_max or is_min):
+            continue
+        sign = -1.0 if is_max else 1.0
+
+        def objective(logv):
+            v = math.exp(logv)
+            return sign * float(evaluate(v)) / v
+
+        result = minimize_scalar(objective, bounds=(math.log(speeds[i - 1]),
+                                                    math.log(speeds[i + 1])),
+                                 method='bounded', options={'xatol': 1e-10})
+        extreme = sign * result.fun
+        if (is_max and extreme > 1.0) or (is_min and extreme < 1.0):
+            v = math.exp(result.x)
+            g_mid = (extreme - 1.0) * v
+            lo, hi = speeds[i - 1], speeds[i + 1]
+            out.append((lo, v, (ratio[i - 1] - 1.0) * lo, g_mid))
+            out.append((v, hi, g_mid, (ratio[i + 1] - 1.0) * hi))
+    return out
+
+
 def flight_branches(mass, amplitude, re_f, c=PAPER, n_grid=48, n_steps=None,
                     speed_range=SPEED_RANGE):
     """Every flight branch v* > 0 (stable and unstable), slowest first, as FlightBranch.
 
     Searches P(v) - v for sign changes on ``n_grid`` log-spaced speeds in
     ``speed_range`` times A, with the sign at v -> 0+ taken from the exact stationary
-    multiplier, then refines each root to ~1e-13. Two branches closer together than the grid
-    spacing (only just above a fold) can be missed; :mod:`bifurcation` follows branches.
+    multiplier, adds the pairs of fixed points just above a fold that fall between two grid
+    points (:func:`_fold_pairs`), then refines each root to ~1e-12.
+    Below Re_f = RE_F_FLOOR (stiff: the linear drag grows like 1/Re_f) the search is first
+    made at RE_F_FLOOR: P rises strictly with Re_f at every speed (bifurcation module), so if
+    P(v) < v for all v there, the same holds at every lower Re_f and there are no branches.
     """
-    mass, amplitude, re_f = check_inputs(mass, amplitude, re_f)
+    mass, amplitude, re_f = check_solver_inputs(mass, amplitude, re_f)
+    if re_f < RE_F_FLOOR and not flight_branches(mass, amplitude, RE_F_FLOOR, c, n_grid,
+                                                 n_steps, speed_range):
+        return []
     speeds = amplitude * np.geomspace(speed_range[0], speed_range[1], n_grid)
     if n_steps is None:
         n_steps = steps_needed(speeds[-1], mass, amplitude, re_f, c)
     p, _ = half_stroke_map(speeds, mass, amplitude, re_f, c, n_steps)
     g = p - speeds
     lam0 = stationary_multiplier(mass, amplitude, re_f, c)
-    speeds = np.concatenate([[0.0], speeds])
-    g = np.concatenate([[lam0 - 1.0], g])
-    change = np.nonzero(np.sign(g[:-1]) * np.sign(g[1:]) < 0)[0]
-    if change.size == 0:
-        return []
-    lo, hi = speeds[change], speeds[change + 1]
+    grid = np.concatenate([[0.0], speeds])
+    g_grid = np.concatenate([[lam0 - 1.0], g])
+    change = np.nonzero(np.sign(g_grid[:-1]) * np.sign(g_grid[1:]) < 0)[0]
+    lo, hi = grid[change], grid[change + 1]
+    g_lo, g_hi = g_grid[change], g_grid[change + 1]
     # A bracket starting at 0 only tells the sign near 0: move its lower end off the origin.
     at_zero = lo == 0.0
     if np.any(at_zero):
         lo = lo.copy()
         lo[at_zero] = hi[at_zero] * 1e-6
-    p_lo, _ = half_stroke_map(lo, mass, amplitude, re_f, c, n_steps)
-    roots, slopes, means = _refine_roots(lo, hi, p_lo - lo, g[change + 1], mass, amplitude,
-                                         re_f, c, n_steps)
-    return [FlightBranch(float(v), float(u), 2.0 * amplitude / float(u),
-                         re_f * float(u) / amplitude, float(k), bool(k < 1.0))
-            for v, k, u in zip(roots, slopes, means)]
+        g_lo = g_lo.copy()
+        p_lo, _ = half_stroke_map(lo[at_zero], mass, amplitude, re_f, c, n_steps)
+        g_lo[at_zero] = p_lo - lo[at_zero]
+    pairs = _fold_pairs(speeds, p / speeds,
+                        lambda v: half_stroke_map(v, mass, amplitude, re_f, c, n_steps)[0])
+    if pairs:
+        extra = np.array(pairs, dtype=float)
+        lo, hi = np.concatenate([lo, extra[:, 0]]), np.concatenate([hi, extra[:, 1]])
+        g_lo, g_hi = np.concatenate([g_lo, extra[:, 2]]), np.concatenate([g_hi, extra[:, 3]])
+    if lo.size == 0:
+        return []
+    roots, slopes, means = _refine_roots(lo, hi, g_lo, g_hi, mass, amplitude, re_f, c,
+                                         n_steps, iterations=80)
+    order = np.argsort(roots)
+    return [FlightBranch(float(roots[i]), float(means[i]), 2.0 * amplitude / float(means[i]),
+                         re_f * float(means[i]) / amplitude, float(slopes[i]),
+                         bool(slopes[i] < 1.0))
+            for i in order]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -195,15 +282,24 @@ class TerminalState:
 
     stationary_stable: bool        # multiplier of v_x' = 0 below 1
     stationary_multiplier: float
-    branch: 'FlightBranch | None'  # None: it ends stationary
+    branch: 'FlightBranch | None'  # None: it ends stationary (or undetermined, see below)
     all_branches: tuple
+    #: v0 below LINEAR_SPEED A: half strokes of linear growth/decay (Floquet) from v0 to
+    #: LINEAR_SPEED A, where the map takes over (None: v0 was in the map's range).
+    linear_half_strokes: 'float | None' = None
+    #: Why no state can be given (None: the answer above holds).
+    undetermined: 'str | None' = None
 
     @property
     def strouhal(self):
+        if self.undetermined is not None:
+            return math.nan
         return math.inf if self.branch is None else self.branch.strouhal
 
     @property
     def mean_speed(self):
+        if self.undetermined is not None:
+            return math.nan
         return 0.0 if self.branch is None else self.branch.mean_speed
 
 
@@ -214,23 +310,52 @@ def terminal_state(mass, amplitude, re_f, c=PAPER, v0=PAPER_INITIAL_SPEED,
     P is increasing, so the orbit from v0 moves monotonically (stroke to stroke) to the nearest
     fixed point in the direction of P(v0) - v0: the next branch above v0 if the plate speeds
     up, else the next one below it (or the stationary state).
+
+    Tiny v0 (below v_lin = LINEAR_SPEED A): there P(v) = lambda_0 v (1 + O(v/A)), with
+    lambda_0 the exact Floquet multiplier of v = 0 (stability.py): the nonlinear terms are
+    O(v_x^2/v_y^2) outside the stroke reversal and act over a time O(v_x/A) at it. If
+    P(v_lin)/v_lin - 1 has the sign of lambda_0 - 1 and differs from lambda_0 by less than
+    half of |ln lambda_0| (checked), P(v)/v - 1 keeps that sign on all of (0, v_lin]: there is
+    no fixed point there, and the orbit from v0 grows (lambda_0 > 1) or decays (< 1)
+    geometrically, ~ln(v_lin/v0)/ln(lambda_0) half strokes, through it. So a growing orbit
+    reaches what the orbit from v_lin reaches, and a decaying one the stationary state.
+    If the check fails (Re_f within ~1e-6 relative of Re_f*, where a branch can pass below
+    v_lin), the state is reported as undetermined rather than guessed.
     """
     if not (math.isfinite(v0) and v0 > 0):
         raise FlappingInputError(f'initial speed v0 must be finite and > 0, got {v0!r}')
+    mass, amplitude, re_f = check_solver_inputs(mass, amplitude, re_f)
     branches = flight_branches(mass, amplitude, re_f, c, n_steps=n_steps)
+    log_lam0 = float(stationary_log_multiplier(mass, amplitude, re_f, c))
     lam0 = stationary_multiplier(mass, amplitude, re_f, c)
-    p0, _ = half_stroke_map(v0, mass, amplitude, re_f, c, n_steps)
+    v_lin = LINEAR_SPEED * amplitude
+    linear = None
+    start = v0
+    if v0 < v_lin:
+        p_lin, _ = half_stroke_map(v_lin, mass, amplitude, re_f, c, n_steps)
+        log_ratio = math.log(float(p_lin) / v_lin) if p_lin > 0 else -math.inf
+        if log_lam0 == 0.0 or log_ratio * log_lam0 <= 0.0 or \
+                abs(log_ratio - log_lam0) > 0.5 * abs(log_lam0):
+            return TerminalState(lam0 < 1.0, lam0, None, tuple(branches), None,
+                                 f'v0 = {v0:g} is below {v_lin:g} (= {LINEAR_SPEED:g} A) and '
+                                 f'Re_f is too close to Re_f* for the linear growth '
+                                 f'(multiplier {lam0:.12g}) to decide the state')
+        linear = math.log(v_lin / v0) / abs(log_lam0)
+        if log_lam0 < 0.0:
+            return TerminalState(lam0 < 1.0, lam0, None, tuple(branches), linear)
+        start = v_lin
+    p0, _ = half_stroke_map(start, mass, amplitude, re_f, c, n_steps)
     speeds = [b.speed_at_stroke_start for b in branches]
     reached = None
-    if p0 > v0:
-        above = [b for b, s in zip(branches, speeds) if s > v0]
+    if p0 > start:
+        above = [b for b, s in zip(branches, speeds) if s > start]
         reached = above[0] if above else None
     else:
-        below = [b for b, s in zip(branches, speeds) if s <= v0]
+        below = [b for b, s in zip(branches, speeds) if s <= start]
         reached = below[-1] if below else None
     if reached is not None and not reached.stable:
         reached = None  # only reachable exactly; numerically it would leave
-    return TerminalState(lam0 < 1.0, lam0, reached, tuple(branches))
+    return TerminalState(lam0 < 1.0, lam0, reached, tuple(branches), linear)
 
 
 @dataclasses.dataclass(frozen=True)

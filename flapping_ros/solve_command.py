@@ -4,8 +4,8 @@ import math
 from .cli_options import add_constants_arguments, constants_from_args, dumps_json, positive_float
 from .integrate import PAPER_INITIAL_SPEED
 from .return_map import terminal_state
-from .stability import (critical_re_f, critical_re_f_eq_5_2, stationary_multiplier, tau_prime,
-                        tau_prime_eq_5_3)
+from .stability import (critical_re_f, critical_re_f_eq_5_2, stationary_log_multiplier,
+                        stationary_multiplier, tau_prime, tau_prime_eq_5_3)
 
 
 def add_arguments(parser):
@@ -31,6 +31,7 @@ def solve(mass, amplitude, re_f, c, v0=PAPER_INITIAL_SPEED):
         'stationary': {
             'stable': state.stationary_stable,
             'multiplier': stationary_multiplier(mass, amplitude, re_f, c),
+            'log_multiplier': float(stationary_log_multiplier(mass, amplitude, re_f, c)),
             'tau_prime': tau,
             'tau_prime_eq_5_3': float(tau_prime_eq_5_3(mass, amplitude, re_f, c)),
         },
@@ -39,6 +40,8 @@ def solve(mass, amplitude, re_f, c, v0=PAPER_INITIAL_SPEED):
         'branches': [b.as_dict() for b in state.all_branches],
         'terminal': None if state.branch is None else state.branch.as_dict(),
         'strouhal': state.strouhal,
+        'linear_half_strokes': state.linear_half_strokes,
+        'undetermined': state.undetermined,
     }
 
 
@@ -62,6 +65,12 @@ def format_text(result):
                      f"{'stable' if b['stable'] else 'unstable'}")
     reached = 'stationary (St = inf)' if result['terminal'] is None else \
         f"flight, St = {result['strouhal']:.6g}"
+    if result.get('undetermined'):
+        reached = f"undetermined: {result['undetermined']}"
+    elif result.get('linear_half_strokes') is not None:
+        way = 'decays' if s['log_multiplier'] < 0 else 'grows'
+        reached = (f"{way} linearly (multiplier {s['multiplier']:.6g}) for "
+                   f"~{result['linear_half_strokes']:.3g} half strokes, then {reached}")
     lines.append(f"from v_x'(0) = {_number(inputs['v0'])}: {reached}")
     return '\n'.join(lines)
 

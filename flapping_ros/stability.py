@@ -45,9 +45,18 @@ def stationary_log_multiplier(mass, amplitude, re_f, c=PAPER):
     return total
 
 
+#: Largest ln(lambda_0) whose exponential is a finite float.
+_LOG_FLOAT_MAX = math.log(np.finfo(float).max)
+
+
 def stationary_multiplier(mass, amplitude, re_f, c=PAPER):
-    """Half-stroke Floquet multiplier lambda_0 of v_x' = 0 (< 1: stationary state stable)."""
-    return float(np.exp(stationary_log_multiplier(*check_inputs(mass, amplitude, re_f), c)))
+    """Half-stroke Floquet multiplier lambda_0 of v_x' = 0 (< 1: stationary state stable).
+
+    ``inf`` (without an overflow warning) when ln lambda_0 > 709.78, i.e. the multiplier
+    exceeds the largest float; :func:`stationary_log_multiplier` gives its logarithm.
+    """
+    log_mult = float(stationary_log_multiplier(*check_inputs(mass, amplitude, re_f), c))
+    return math.inf if log_mult > _LOG_FLOAT_MAX else math.exp(log_mult)
 
 
 def tau_prime(mass, amplitude, re_f, c=PAPER):
