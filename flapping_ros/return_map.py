@@ -17,7 +17,7 @@ import math
 import numpy as np
 
 from .constants import PAPER
-from .dynamics import horizontal_acceleration
+from .dynamics import ScalarMath, horizontal_acceleration
 from .errors import FlappingInputError
 from .integrate import PAPER_INITIAL_SPEED, rk4
 from .rig import check_inputs
@@ -57,7 +57,17 @@ def stretched_rate_bound(speed, mass, amplitude, re_f, c=PAPER):
 def steps_needed(speed, mass, amplitude, re_f, c=PAPER, minimum=DEFAULT_STEPS):
     """Even number of RK4 steps per half stroke with (stretched) step x rate <= STEP_RATE_PRODUCT."""
     bound = np.max(stretched_rate_bound(np.max(np.abs(speed)), mass, amplitude, re_f, c))
-    return int(_steps_for_bound(bound, minimum))
+    steps = int(_steps_for_bound(bound, minimum))
+    if steps > MAX_STEPS:
+        raise FlappingInputError(
+            f'the half-stroke map would need {steps} RK4 steps per half stroke here (stiff: '
+            f'rate bound {bound:.3g} per period), more than {MAX_STEPS}; use A/M and Re_f '
+            f'closer to the paper\'s range')
+    return steps
+
+
+#: Most RK4 steps per half stroke a single solve may take (far beyond the solver's input limits).
+MAX_STEPS = 100000
 
 
 def _steps_for_bound(bound, minimum=DEFAULT_STEPS):
@@ -97,6 +107,11 @@ def half_stroke_map(v0, mass, amplitude, re_f, c=PAPER, n_steps=None, warp=None)
         raise ValueError(f'n_steps must be even (to land on the stroke reversal), got {n_steps}')
     warp = time_warp(v0, amplitude) if warp is None else np.broadcast_to(warp, v0.shape)
     omega = 4.0 * np.pi
+    if v0.size == 1:  # one plate: the same scheme on floats (ScalarMath), ~5x faster
+        v, x = _half_stroke_map_scalar(float(v0.flat[0]), float(mass.flat[0]),
+                                       float(amplitude.flat[0]), float(re_f.flat[0]), c,
+                                       n_steps, float(warp.flat[0]))
+        return np.full(v0.shape, v), np.full(v0.shape, x)
 
     def jacobian(s):
         return 1.0 + warp * np.cos(omega * s)
@@ -106,6 +121,22 @@ def half_stroke_map(v0, mass, amplitude, re_f, c=PAPER, n_steps=None, warp=None)
         return horizontal_acceleration(t, v, mass, amplitude, re_f, c) * jacobian(s)
 
     x, v = rk4(accel, 0.0, np.zeros_like(v0), v0, 0.5 / n_steps, n_steps, jacobian)
+    return v, 2.0 * x
+
+
+def _half_stroke_map_scalar(v0, mass, amplitude, re_f, c, n_steps, warp):
+    """:func:`half_stroke_map` for one plate on plain floats: returns (P(v0), 2 x'(1/2))."""
+    omega = 4.0 * math.pi
+    sin, cos = math.sin, math.cos
+
+    def jacobian(s):
+        return 1.0 + warp * cos(omega * s)
+
+    def accel(s, v):
+        t = s + warp * sin(omega * s) / omega
+        return horizontal_acceleration(t, v, mass, amplitude, re_f, c, ScalarMath) * jacobian(s)
+
+    x, v = rk4(accel, 0.0, 0.0, v0, 0.5 / n_steps, n_steps, jacobian)
     return v, 2.0 * x
 
 
@@ -225,7 +256,7 @@ def _fold_pairs(speeds, ratio, evaluate):
 
 
 def flight_branches(mass, amplitude, re_f, c=PAPER, n_grid=48, n_steps=None,
-                    speed_range=SPEED_RANGE):
+                    speed_range=SPEED_RANGE, progress=None):
     """Every flight branch v* > 0 (stable and unstable), slowest first, as FlightBranch.
 
     Searches P(v) - v for sign changes on ``n_grid`` log-spaced speeds in
@@ -235,14 +266,19 @@ def flight_branches(mass, amplitude, re_f, c=PAPER, n_grid=48, n_steps=None,
     Below Re_f = RE_F_FLOOR (stiff: the linear drag grows like 1/Re_f) the search is first
     made at RE_F_FLOOR: P rises strictly with Re_f at every speed (bifurcation module), so if
     P(v) < v for all v there, the same holds at every lower Re_f and there are no branches.
+    ``progress``: None or a callable taking one line of text, called at each stage.
     """
     mass, amplitude, re_f = check_solver_inputs(mass, amplitude, re_f)
-    if re_f < RE_F_FLOOR and not flight_branches(mass, amplitude, RE_F_FLOOR, c, n_grid,
-                                                 n_steps, speed_range):
-        return []
+    report = progress or (lambda text: None)
+    if re_f < RE_F_FLOOR:
+        report(f'checking for flight at Re_f = {RE_F_FLOOR:g} first (P rises with Re_f)')
+        if not flight_branches(mass, amplitude, RE_F_FLOOR, c, n_grid, n_steps, speed_range,
+                               progress):
+            return []
     speeds = amplitude * np.geomspace(speed_range[0], speed_range[1], n_grid)
     if n_steps is None:
         n_steps = steps_needed(speeds[-1], mass, amplitude, re_f, c)
+    report(f'Re_f = {re_f:g}: half-stroke map on {n_grid} speeds ({n_steps} RK4 steps each)')
     p, _ = half_stroke_map(speeds, mass, amplitude, re_f, c, n_steps)
     g = p - speeds
     lam0 = stationary_multiplier(mass, amplitude, re_f, c)
@@ -259,6 +295,7 @@ def flight_branches(mass, amplitude, re_f, c=PAPER, n_grid=48, n_steps=None,
         g_lo = g_lo.copy()
         p_lo, _ = half_stroke_map(lo[at_zero], mass, amplitude, re_f, c, n_steps)
         g_lo[at_zero] = p_lo - lo[at_zero]
+    report('looking for fixed-point pairs between grid speeds (folds)')
     pairs = _fold_pairs(speeds, p / speeds,
                         lambda v: half_stroke_map(v, mass, amplitude, re_f, c, n_steps)[0])
     if pairs:
@@ -267,6 +304,7 @@ def flight_branches(mass, amplitude, re_f, c=PAPER, n_grid=48, n_steps=None,
         g_lo, g_hi = np.concatenate([g_lo, extra[:, 2]]), np.concatenate([g_hi, extra[:, 3]])
     if lo.size == 0:
         return []
+    report(f'refining {lo.size} fixed point(s)')
     roots, slopes, means = _refine_roots(lo, hi, g_lo, g_hi, mass, amplitude, re_f, c,
                                          n_steps, iterations=80)
     order = np.argsort(roots)
@@ -304,7 +342,7 @@ class TerminalState:
 
 
 def terminal_state(mass, amplitude, re_f, c=PAPER, v0=PAPER_INITIAL_SPEED,
-                   n_steps=None):
+                   n_steps=None, progress=None):
     """The state reached from v_x'(0) = v0 > 0 (paper: 0.01), without long integration.
 
     P is increasing, so the orbit from v0 moves monotonically (stroke to stroke) to the nearest
@@ -325,9 +363,13 @@ def terminal_state(mass, amplitude, re_f, c=PAPER, v0=PAPER_INITIAL_SPEED,
     if not (math.isfinite(v0) and v0 > 0):
         raise FlappingInputError(f'initial speed v0 must be finite and > 0, got {v0!r}')
     mass, amplitude, re_f = check_solver_inputs(mass, amplitude, re_f)
-    branches = flight_branches(mass, amplitude, re_f, c, n_steps=n_steps)
+    branches = flight_branches(mass, amplitude, re_f, c, n_steps=n_steps, progress=progress)
     log_lam0 = float(stationary_log_multiplier(mass, amplitude, re_f, c))
     lam0 = stationary_multiplier(mass, amplitude, re_f, c)
+    if not branches and log_lam0 < 0.0:
+        # No flight state and v = 0 attracts: P(v) < v everywhere (P(v) > v would need a
+        # fixed point above v, as P(v) < v for fast plates), so every orbit decays.
+        return TerminalState(True, lam0, None, (), None)
     v_lin = LINEAR_SPEED * amplitude
     linear = None
     start = v0

@@ -1,9 +1,12 @@
 """Stability of the stationary state, Re_f* and every flight branch for given M, A, Re_f."""
 import math
+import sys
+import time
 
 from .cli_options import add_constants_arguments, constants_from_args, dumps_json, positive_float
 from .integrate import PAPER_INITIAL_SPEED
-from .return_map import terminal_state
+from .return_map import (RE_F_FLOOR, SPEED_RANGE, check_solver_inputs, steps_needed,
+                         terminal_state)
 from .stability import (critical_re_f, critical_re_f_eq_5_2, stationary_log_multiplier,
                         stationary_multiplier, tau_prime, tau_prime_eq_5_3)
 
@@ -21,9 +24,29 @@ def add_arguments(parser):
     add_constants_arguments(parser)
 
 
-def solve(mass, amplitude, re_f, c, v0=PAPER_INITIAL_SPEED):
+#: Above this many RK4 steps per half stroke (A/M above ~150) solve prints its stages.
+SLOW_STEPS = 1000
+
+
+def _progress_for(mass, amplitude, re_f, c):
+    """A stderr reporter for stiff inputs (None when the solve takes a few seconds at most)."""
+    check_solver_inputs(mass, amplitude, re_f)
+    steps = steps_needed(SPEED_RANGE[1] * amplitude, mass, amplitude, max(re_f, RE_F_FLOOR), c)
+    if steps <= SLOW_STEPS:
+        return None
+    start = time.monotonic()
+    print(f'solve: A/M = {amplitude / mass:g} is stiff ({steps} RK4 steps per half stroke); '
+          f'expect up to ~{max(10, steps * 0.003):.0f} s', file=sys.stderr, flush=True)
+
+    def report(text):
+        print(f'solve: {time.monotonic() - start:6.1f} s  {text}', file=sys.stderr, flush=True)
+
+    return report
+
+
+def solve(mass, amplitude, re_f, c, v0=PAPER_INITIAL_SPEED, progress=None):
     """Everything ``flapping-ros solve`` reports, as a JSON-ready dict."""
-    state = terminal_state(mass, amplitude, re_f, c, v0=v0)
+    state = terminal_state(mass, amplitude, re_f, c, v0=v0, progress=progress)
     tau = tau_prime(mass, amplitude, re_f, c)
     return {
         'inputs': {'mass': mass, 'amplitude': amplitude, 're_f': re_f, 'v0': v0,
@@ -77,7 +100,8 @@ def format_text(result):
 
 def run(args):
     c = constants_from_args(args)
-    result = solve(args.mass, args.amplitude, args.re_f, c, args.v0)
+    progress = _progress_for(args.mass, args.amplitude, args.re_f, c)
+    result = solve(args.mass, args.amplitude, args.re_f, c, args.v0, progress)
     if args.json:
         print(dumps_json(result))
     else:
