@@ -9,7 +9,7 @@ is compared with solve_ivp's (LSODA, rtol 1e-10) cost per stroke in the same pro
 """
 import time
 
-from flapping_ros.integrate import FixedStepStepper, reference_run
+from flapping_ros.integrate import FixedStepStepper, reference_run, rk4_step
 from flapping_ros.return_map import flight_branches
 
 
@@ -40,6 +40,25 @@ def main():
     ours = (time.perf_counter() - start) / strokes
     print(f'\nper stroke: solve_ivp (LSODA, rtol 1e-10) {ivp * 1e3:.1f} ms, stepper at dt=1e-3 '
           f'{ours * 1e3:.1f} ms: ratio {ivp / ours:.2f}')
+    # The stepper resolves the stroke reversals (integrate.reversal_step: 8 substeps in the two
+    # steps next to each reversal). Baseline in the same process: plain RK4 on every step,
+    # what the stepper did before (first order near rest).
+    plain_times, ours_times = [], []
+    for _ in range(3):
+        stepper = FixedStepStepper(*case, dt=1e-3, v0=flight)
+        x, v = 0.0, flight
+        start = time.perf_counter()
+        for i in range(1000 * strokes):
+            x, v = rk4_step(stepper._accel, i * 1e-3, x, v, 1e-3)
+        plain_times.append(time.perf_counter() - start)
+        start = time.perf_counter()
+        stepper.step(1000 * strokes)
+        ours_times.append(time.perf_counter() - start)
+    plain, ours = min(plain_times), min(ours_times)
+    n = 1000 * strokes
+    print(f'per step at dt=1e-3: plain RK4 {plain / n * 1e6:.2f} us, stepper (reversal steps) '
+          f'{ours / n * 1e6:.2f} us: cost ratio {ours / plain:.3f}; a 1 kHz rig uses '
+          f'{ours / n * 1e3 * 100:.2f} % of one core for its physics')
 
 
 if __name__ == '__main__':

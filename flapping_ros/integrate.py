@@ -53,6 +53,9 @@ def rk4_step(accel, t, x, v, dt, jacobian=None):
 
 #: RK4 substeps, in a stretched time, of each step that begins or ends at a stroke reversal.
 REVERSAL_SUBSTEPS = 8
+#: The reversal steps are stretched while the attack-angle swing there, ~|v_x'|/(4 pi^2 A)
+#: periods, is shorter than this many steps; a faster plate's swing is resolved by plain RK4.
+REVERSAL_RESOLVED_STEPS = 8.0
 
 
 def reversal_step(accel, t, x, v, dt, reversal_at_end, substeps=REVERSAL_SUBSTEPS):
@@ -244,6 +247,12 @@ class FixedStepStepper:
         """Restore an initial condition (step count back to 0)."""
         self.t0, self.steps = float(t0), 0
         self.x, self.vx = float(x0), float(v0)
+        # Step counts at which a stroke reversal falls: steps = phase (mod 2 q), q steps per
+        # quarter stroke (None if t0 is off the step grid; then every step is checked).
+        self._half = int(round(0.5 / self.dt))
+        offset = (0.25 - self.t0) / self.dt
+        self._phase = (int(round(offset)) % self._half
+                       if abs(offset - round(offset)) <= 1e-6 else None)
 
     @property
     def t(self):
@@ -261,12 +270,17 @@ class FixedStepStepper:
         also near rest); all others are classical RK4.
         """
         x, v, dt = self.x, self.vx, self.dt
+        half, phase = self._half, self._phase
         for _ in range(n):
             t = self.t
-            if is_stroke_reversal(t + dt):
-                x, v = reversal_step(self._accel, t, x, v, dt, True)
-            elif is_stroke_reversal(t):
-                x, v = reversal_step(self._accel, t, x, v, dt, False)
+            if phase is None:
+                at_end, at_start = is_stroke_reversal(t + dt), is_stroke_reversal(t)
+            else:
+                r = (self.steps - phase) % half
+                at_end, at_start = r == half - 1, r == 0
+            if (at_end or at_start) and abs(v) < (REVERSAL_RESOLVED_STEPS * 4.0 * math.pi ** 2
+                                                  * self.amplitude * dt):
+                x, v = reversal_step(self._accel, t, x, v, dt, at_end)
             else:
                 x, v = rk4_step(self._accel, t, x, v, dt)
             self.steps += 1
