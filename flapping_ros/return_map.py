@@ -186,11 +186,12 @@ def _refine_roots(lo, hi, g_lo, g_hi, mass, amplitude, re_f, c, n_steps, iterati
 
 
 #: Input limits of the solvers (the paper: A/M in [0.01, 100], Re_f in [10, 1e5]). Beyond A/M =
-#: 1e3 the plate relaxes within M/A << 1 period and the fixed-step map needs > 6000 steps per
-#: half stroke (steps grow like A/M); solve then takes minutes. Re_f is not limited above
-#: (the model has a finite high-Re limit); below RE_F_FLOOR the stationary state is so stable
+#: 1e3 the plate relaxes within M/A << 1 period and the fixed-step map needs > 5000 steps per
+#: half stroke (steps grow like A/M); solve then takes minutes. Below A/M = 1e-7 the change of
+#: speed per half stroke (~0.2 A/M relative) nears the map's rounding. Re_f is limited only
+#: loosely (the model has finite limits); below RE_F_FLOOR the stationary state is so stable
 #: that no flight can exist (checked at RE_F_FLOOR, see :func:`flight_branches`).
-MASS_RATIO_LIMITS = (1e-3, 1e3)
+MASS_RATIO_LIMITS = (1e-7, 1e3)
 RE_F_LIMITS = (1e-6, 1e12)
 RE_F_FLOOR = 10.0
 #: Below this speed (times A) the state is carried by the linear growth (see terminal_state).
@@ -206,10 +207,12 @@ def check_solver_inputs(mass, amplitude, re_f):
     ratio = amplitude / mass
     low, high = MASS_RATIO_LIMITS
     if not low <= ratio <= high:
+        why = ('the plate relaxes within M/A periods and the half-stroke map needs '
+               f'> {int(5 * high)} RK4 steps per half stroke' if ratio > high else
+               'the change of speed per half stroke (~0.2 A/M) nears rounding')
         raise FlappingInputError(
             f'A/M = {ratio:g} is outside the solver\'s range [{low:g}, {high:g}] (the paper '
-            f'covers [0.01, 100]); beyond it the plate relaxes within M/A periods and the '
-            f'half-stroke map needs > {int(5.7 * high)} steps per half stroke')
+            f'covers [0.01, 100]): beyond it {why}')
     low, high = RE_F_LIMITS
     if not low <= re_f <= high:
         raise FlappingInputError(

@@ -199,8 +199,10 @@ def test_far_outside_inputs_are_refused_in_one_line():
                              '--re-f', '1e7'], capture_output=True, text=True, timeout=60)
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and 'A/M = 100000' in lines[0] and '[0.001, 1000]' in lines[0]
+    assert len(lines) == 1 and 'A/M = 100000' in lines[0] and '[1e-07, 1000]' in lines[0]
     assert result.stdout == ''
+    with pytest.raises(FlappingInputError, match=r'A/M = 1e-08 is outside'):
+        terminal_state(1e4, 1e-4, 1e4)
 
 
 def test_low_re_f_uses_monotonicity_and_says_stationary():
