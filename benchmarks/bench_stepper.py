@@ -43,22 +43,23 @@ def main():
     # The stepper resolves the stroke reversals (integrate.reversal_step: 8 substeps in the two
     # steps next to each reversal). Baseline in the same process: plain RK4 on every step,
     # what the stepper did before (first order near rest).
-    plain_times, ours_times = [], []
-    for _ in range(3):
-        stepper = FixedStepStepper(*case, dt=1e-3, v0=flight)
-        x, v = 0.0, flight
-        start = time.perf_counter()
-        for i in range(1000 * strokes):
-            x, v = rk4_step(stepper._accel, i * 1e-3, x, v, 1e-3)
-        plain_times.append(time.perf_counter() - start)
-        start = time.perf_counter()
-        stepper.step(1000 * strokes)
-        ours_times.append(time.perf_counter() - start)
-    plain, ours = min(plain_times), min(ours_times)
-    n = 1000 * strokes
-    print(f'per step at dt=1e-3: plain RK4 {plain / n * 1e6:.2f} us, stepper (reversal steps) '
-          f'{ours / n * 1e6:.2f} us: cost ratio {ours / plain:.3f}; a 1 kHz rig uses '
-          f'{ours / n * 1e3 * 100:.2f} % of one core for its physics')
+    for label, args, v_start in (('flight', case, flight), ('near rest', (1.0, 1.0, 24.5), 1e-6)):
+        plain_times, ours_times = [], []
+        n = 1000 * strokes
+        for _ in range(5):  # interleaved, best of 5: robust against other jobs on the machine
+            stepper = FixedStepStepper(*args, dt=1e-3, v0=v_start)
+            x, v = 0.0, v_start
+            start = time.perf_counter()
+            for i in range(n):
+                x, v = rk4_step(stepper._accel, i * 1e-3, x, v, 1e-3)
+            plain_times.append(time.perf_counter() - start)
+            start = time.perf_counter()
+            stepper.step(n)
+            ours_times.append(time.perf_counter() - start)
+        plain, ours = min(plain_times), min(ours_times)
+        print(f'{label}, per step at dt=1e-3: plain RK4 {plain / n * 1e6:.2f} us, stepper '
+              f'(reversal steps) {ours / n * 1e6:.2f} us: cost ratio {ours / plain:.3f}; a 1 kHz '
+              f'rig uses {ours / n * 1e3 * 100:.2f} % of one core for its physics')
 
 
 if __name__ == '__main__':

@@ -310,7 +310,10 @@ def flight_branches(mass, amplitude, re_f, c=PAPER, n_grid=48, n_steps=None,
     report(f'refining {lo.size} fixed point(s)')
     roots, slopes, means = _refine_roots(lo, hi, g_lo, g_hi, mass, amplitude, re_f, c,
                                          n_steps, iterations=80)
-    order = np.argsort(roots)
+    order = [int(i) for i in np.argsort(roots)]
+    # one root per fixed point (brackets from the grid and from a fold pair can share a root)
+    order = [i for k, i in enumerate(order)
+             if k == 0 or roots[i] - roots[order[k - 1]] > 1e-9 * roots[i]]
     return [FlightBranch(float(roots[i]), float(means[i]), 2.0 * amplitude / float(means[i]),
                          re_f * float(means[i]) / amplitude, float(slopes[i]),
                          bool(slopes[i] < 1.0))
