@@ -57,6 +57,15 @@ def stretched_rate_bound(speed, mass, amplitude, re_f, c=PAPER):
 def steps_needed(speed, mass, amplitude, re_f, c=PAPER, minimum=DEFAULT_STEPS):
     """Even number of RK4 steps per half stroke with (stretched) step x rate <= STEP_RATE_PRODUCT."""
     bound = np.max(stretched_rate_bound(np.max(np.abs(speed)), mass, amplitude, re_f, c))
+    # A narrow stall (delta_S below BLEND_WIDTH) is a steep step in the forces: the steps must
+    # resolve it (measured: St off by 5e-4 at delta_S = 1e-3 with 200 steps, 6e-8 at 1e-2).
+    blend_steps = minimum * BLEND_WIDTH / c.delta_s
+    if blend_steps > MAX_STEPS:
+        raise FlappingInputError(
+            f'delta_s = {c.delta_s:g} rad is too narrow a stall for the half-stroke map (it '
+            f'would need {blend_steps:.3g} RK4 steps per half stroke, limit {MAX_STEPS}); use '
+            f'delta_s >= {minimum * BLEND_WIDTH / MAX_STEPS:g} rad')
+    minimum = max(minimum, int(math.ceil(blend_steps)))
     steps = int(_steps_for_bound(bound, minimum))
     if steps > MAX_STEPS:
         raise FlappingInputError(
@@ -68,6 +77,8 @@ def steps_needed(speed, mass, amplitude, re_f, c=PAPER, minimum=DEFAULT_STEPS):
 
 #: Most RK4 steps per half stroke a single solve may take (far beyond the solver's input limits).
 MAX_STEPS = 100000
+#: Stall widths delta_S [rad] below this get proportionally more steps (paper: 0.087).
+BLEND_WIDTH = 0.01
 
 
 def _steps_for_bound(bound, minimum=DEFAULT_STEPS):

@@ -229,6 +229,11 @@ def test_a_tiny_stall_width_gives_no_warning_and_a_step_blend(delta_s):
         FixedStepStepper(1.0, 1.0, 100.0, c).step(10)
 
 
+def test_a_stall_too_narrow_for_the_map_is_refused_with_the_limit():
+    with pytest.raises(FlappingInputError, match=r'delta_s = 1e-09 rad is too narrow.*>= 2e-05'):
+        flight_branches(1.0, 1.0, 100.0, AeroConstants(delta_s=1e-9))
+
+
 def test_huge_multiplier_is_inf_without_a_warning():
     c = AeroConstants(c_l_pi4=100.0)
     with warnings.catch_warnings():
