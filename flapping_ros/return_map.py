@@ -372,7 +372,9 @@ def terminal_state(mass, amplitude, re_f, c=PAPER, v0=PAPER_INITIAL_SPEED,
     P(v_lin)/v_lin - 1 has the sign of lambda_0 - 1 and differs from lambda_0 by less than
     half of |ln lambda_0| (checked), P(v)/v - 1 keeps that sign on all of (0, v_lin]: there is
     no fixed point there, and the orbit from v0 grows (lambda_0 > 1) or decays (< 1)
-    geometrically, ~ln(v_lin/v0)/ln(lambda_0) half strokes, through it. So a growing orbit
+    geometrically, ~ln(v_lin/v0)/ln(lambda_0) half strokes, through it. The same holds when
+    the correction has the sign of ln lambda_0 (it adds to the linear rate; for the paper's
+    constants above Re_f*, the subcritical side), whatever its size. So a growing orbit
     reaches what the orbit from v_lin reaches, and a decaying one the stationary state.
     If the check fails (Re_f within ~1e-6 relative of Re_f*, where a branch can pass below
     v_lin), the state is reported as undetermined rather than guessed.
@@ -393,8 +395,11 @@ def terminal_state(mass, amplitude, re_f, c=PAPER, v0=PAPER_INITIAL_SPEED,
     if v0 < v_lin:
         p_lin, _ = half_stroke_map(v_lin, mass, amplitude, re_f, c, n_steps)
         log_ratio = math.log(float(p_lin) / v_lin) if p_lin > 0 else -math.inf
-        if log_lam0 == 0.0 or log_ratio * log_lam0 <= 0.0 or \
-                abs(log_ratio - log_lam0) > 0.5 * abs(log_lam0):
+        same_side = log_lam0 != 0.0 and log_ratio * log_lam0 > 0.0
+        # the nonlinear correction is small, or it pushes the same way as the linear rate
+        small = abs(log_ratio - log_lam0) <= 0.5 * abs(log_lam0)
+        along = (log_ratio - log_lam0) * log_lam0 > 0.0
+        if not (same_side and (small or along)):
             return TerminalState(lam0 < 1.0, lam0, None, tuple(branches), None,
                                  f'v0 = {v0:g} is below {v_lin:g} (= {LINEAR_SPEED:g} A) and '
                                  f'Re_f is too close to Re_f* for the linear growth '
