@@ -11,6 +11,10 @@ plate in face-on flow a spurious lift ~5e-13 whose sign jumps at v_x = 0. We use
 ``f~ = (f - f(pi/2)) / (1 - f(pi/2))``; with the paper's constants the coefficients change by
 less than 1e-12 (far below the paper's RelTol 1e-10), and C_L is then exactly zero and
 continuous at alpha = +-pi/2, so the stationary state v_x = 0 is an exact equilibrium.
+The blend is evaluated as (1 - e^{-2 beta/delta_S}) / (1 + e^z) (beta = pi/2 - |alpha|,
+z = 2 (|alpha| - alpha_S)/delta_S, arguments clipped): the same function, without cancellation
+near 90 deg and without overflow for any delta_S > 0 (5e-324 gave a numpy overflow warning,
+1e-3 a math range error in the Floquet slope).
 All functions are numpy-vectorised (scalars or broadcastable arrays).
 """
 import math

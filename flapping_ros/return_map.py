@@ -9,7 +9,10 @@ multiplier P'(v*) < 1. From a stable branch: U' = 2 (x'(1/2) - x'(0)) on the per
 St = 2A/U' and Re_U = Re_f U'/A.
 
 The map is evaluated for whole batches of (speed, M, A, Re_f) at once with fixed-step RK4
-(:func:`half_stroke_map`), which is what makes parameter maps fast.
+(:func:`half_stroke_map`), which is what makes parameter maps fast. :func:`flight_branches`
+also finds the pairs of branches just above a fold, :func:`terminal_state` answers for any
+v0 > 0 (the linear Floquet growth carries a tiny v0 to where the map is resolved), and both
+refuse inputs outside :data:`MASS_RATIO_LIMITS` / :data:`RE_F_LIMITS` in one line.
 """
 import dataclasses
 import math
@@ -86,17 +89,20 @@ def _steps_for_bound(bound, minimum=DEFAULT_STEPS):
     return (2 * np.ceil(steps / 2)).astype(int)
 
 
-#: Largest time stretch: steps near stroke reversal are (1 - MAX_WARP) times the mean step.
+#: Largest time stretch: the step at a stroke reversal is (1 - w) times the mean step.
 MAX_WARP = 1.0
 
 
 def time_warp(v0, amplitude):
-    """Stretch w in [0, 0.9] of t'(s) = s + w sin(4 pi s) / (4 pi), fine at stroke reversal.
+    """Stretch w in [0, 1] of t'(s) = s + w sin(4 pi s) / (4 pi), fine at stroke reversal.
 
     At a stroke reversal (t' = 1/4) a slow plate's attack angle swings through 180 deg in a time
-    ~ v_x' / (4 pi^2 A), so slow plates get small steps there (w -> 0.9) and fast ones
+    ~ v_x' / (4 pi^2 A), so slow plates get small steps there (w -> 1) and fast ones
     uniform steps (w -> 0). s = 1/4 maps to t' = 1/4, where the drag has a kink (the stall
-    blend acts on |alpha|), so an even step count always lands on it.
+    blend acts on |alpha|), so an even step count always lands on it. For a plate near rest
+    dt'/ds -> 0 there: the instant v_y' = 0 itself, where the flow is edgewise and the low-Re
+    normal drag is absent, gets no weight (with w = 0.9 it got 0.1 of a step, which made P/v
+    off by 3e-5 near rest at Re_f = 24.5; see integrate.reversal_step for the same effect).
     """
     return MAX_WARP / (1.0 + (np.asarray(v0, dtype=float) / (2.0 * np.pi * amplitude)) ** 2)
 
