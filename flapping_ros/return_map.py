@@ -9,7 +9,10 @@ multiplier P'(v*) < 1. From a stable branch: U' = 2 (x'(1/2) - x'(0)) on the per
 St = 2A/U' and Re_U = Re_f U'/A.
 
 The map is evaluated for whole batches of (speed, M, A, Re_f) at once with fixed-step RK4
-(:func:`half_stroke_map`), which is what makes parameter maps fast.
+(:func:`half_stroke_map`), which is what makes parameter maps fast. :func:`flight_branches`
+also finds the pairs of branches just above a fold, :func:`terminal_state` answers for any
+v0 > 0 (the linear Floquet growth carries a tiny v0 to where the map is resolved), and both
+refuse inputs outside :data:`MASS_RATIO_LIMITS` / :data:`RE_F_LIMITS` in one line.
 """
 import dataclasses
 import math
@@ -17,7 +20,7 @@ import math
 import numpy as np
 
 from .constants import PAPER
-from .dynamics import horizontal_acceleration
+from .dynamics import ScalarMath, horizontal_acceleration
 from .errors import FlappingInputError
 from .integrate import PAPER_INITIAL_SPEED, rk4
 from .rig import check_inputs
@@ -57,7 +60,28 @@ def stretched_rate_bound(speed, mass, amplitude, re_f, c=PAPER):
 def steps_needed(speed, mass, amplitude, re_f, c=PAPER, minimum=DEFAULT_STEPS):
     """Even number of RK4 steps per half stroke with (stretched) step x rate <= STEP_RATE_PRODUCT."""
     bound = np.max(stretched_rate_bound(np.max(np.abs(speed)), mass, amplitude, re_f, c))
-    return int(_steps_for_bound(bound, minimum))
+    # A narrow stall (delta_S below BLEND_WIDTH) is a steep step in the forces: the steps must
+    # resolve it (measured: St off by 5e-4 at delta_S = 1e-3 with 200 steps, 6e-8 at 1e-2).
+    blend_steps = minimum * BLEND_WIDTH / c.delta_s
+    if blend_steps > MAX_STEPS:
+        raise FlappingInputError(
+            f'delta_s = {c.delta_s:g} rad is too narrow a stall for the half-stroke map (it '
+            f'would need {blend_steps:.3g} RK4 steps per half stroke, limit {MAX_STEPS}); use '
+            f'delta_s >= {minimum * BLEND_WIDTH / MAX_STEPS:g} rad')
+    minimum = max(minimum, int(math.ceil(blend_steps)))
+    steps = int(_steps_for_bound(bound, minimum))
+    if steps > MAX_STEPS:
+        raise FlappingInputError(
+            f'the half-stroke map would need {steps} RK4 steps per half stroke here (stiff: '
+            f'rate bound {bound:.3g} per period), more than {MAX_STEPS}; use A/M and Re_f '
+            f'closer to the paper\'s range')
+    return steps
+
+
+#: Most RK4 steps per half stroke a single solve may take (far beyond the solver's input limits).
+MAX_STEPS = 100000
+#: Stall widths delta_S [rad] below this get proportionally more steps (paper: 0.087).
+BLEND_WIDTH = 0.01
 
 
 def _steps_for_bound(bound, minimum=DEFAULT_STEPS):
@@ -65,17 +89,20 @@ def _steps_for_bound(bound, minimum=DEFAULT_STEPS):
     return (2 * np.ceil(steps / 2)).astype(int)
 
 
-#: Largest time stretch: steps near stroke reversal are (1 - MAX_WARP) times the mean step.
-MAX_WARP = 0.9
+#: Largest time stretch: the step at a stroke reversal is (1 - w) times the mean step.
+MAX_WARP = 1.0
 
 
 def time_warp(v0, amplitude):
-    """Stretch w in [0, 0.9] of t'(s) = s + w sin(4 pi s) / (4 pi), fine at stroke reversal.
+    """Stretch w in [0, 1] of t'(s) = s + w sin(4 pi s) / (4 pi), fine at stroke reversal.
 
     At a stroke reversal (t' = 1/4) a slow plate's attack angle swings through 180 deg in a time
-    ~ v_x' / (4 pi^2 A), so slow plates get small steps there (w -> 0.9) and fast ones
+    ~ v_x' / (4 pi^2 A), so slow plates get small steps there (w -> 1) and fast ones
     uniform steps (w -> 0). s = 1/4 maps to t' = 1/4, where the drag has a kink (the stall
-    blend acts on |alpha|), so an even step count always lands on it.
+    blend acts on |alpha|), so an even step count always lands on it. For a plate near rest
+    dt'/ds -> 0 there: the instant v_y' = 0 itself, where the flow is edgewise and the low-Re
+    normal drag is absent, gets no weight (with w = 0.9 it got 0.1 of a step, which made P/v
+    off by 3e-5 near rest at Re_f = 24.5; see integrate.reversal_step for the same effect).
     """
     return MAX_WARP / (1.0 + (np.asarray(v0, dtype=float) / (2.0 * np.pi * amplitude)) ** 2)
 
@@ -97,6 +124,11 @@ def half_stroke_map(v0, mass, amplitude, re_f, c=PAPER, n_steps=None, warp=None)
         raise ValueError(f'n_steps must be even (to land on the stroke reversal), got {n_steps}')
     warp = time_warp(v0, amplitude) if warp is None else np.broadcast_to(warp, v0.shape)
     omega = 4.0 * np.pi
+    if v0.size == 1:  # one plate: the same scheme on floats (ScalarMath), ~5x faster
+        v, x = _half_stroke_map_scalar(float(v0.flat[0]), float(mass.flat[0]),
+                                       float(amplitude.flat[0]), float(re_f.flat[0]), c,
+                                       n_steps, float(warp.flat[0]))
+        return np.full(v0.shape, v), np.full(v0.shape, x)
 
     def jacobian(s):
         return 1.0 + warp * np.cos(omega * s)
@@ -106,6 +138,22 @@ def half_stroke_map(v0, mass, amplitude, re_f, c=PAPER, n_steps=None, warp=None)
         return horizontal_acceleration(t, v, mass, amplitude, re_f, c) * jacobian(s)
 
     x, v = rk4(accel, 0.0, np.zeros_like(v0), v0, 0.5 / n_steps, n_steps, jacobian)
+    return v, 2.0 * x
+
+
+def _half_stroke_map_scalar(v0, mass, amplitude, re_f, c, n_steps, warp):
+    """:func:`half_stroke_map` for one plate on plain floats: returns (P(v0), 2 x'(1/2))."""
+    omega = 4.0 * math.pi
+    sin, cos = math.sin, math.cos
+
+    def jacobian(s):
+        return 1.0 + warp * cos(omega * s)
+
+    def accel(s, v):
+        t = s + warp * sin(omega * s) / omega
+        return horizontal_acceleration(t, v, mass, amplitude, re_f, c, ScalarMath) * jacobian(s)
+
+    x, v = rk4(accel, 0.0, 0.0, v0, 0.5 / n_steps, n_steps, jacobian)
     return v, 2.0 * x
 
 
@@ -154,39 +202,139 @@ def _refine_roots(lo, hi, g_lo, g_hi, mass, amplitude, re_f, c, n_steps, iterati
     return v, slope, mean[0]
 
 
+#: Input limits of the solvers (the paper: A/M in [0.01, 100], Re_f in [10, 1e5]). Beyond A/M =
+#: 1e3 the plate relaxes within M/A << 1 period and the fixed-step map needs > 5000 steps per
+#: half stroke (steps grow like A/M); solve then takes minutes. Below A/M = 1e-7 the change of
+#: speed per half stroke (~0.2 A/M relative) nears the map's rounding. Re_f is limited only
+#: loosely (the model has finite limits); below RE_F_FLOOR the stationary state is so stable
+#: that no flight can exist (checked at RE_F_FLOOR, see :func:`flight_branches`).
+MASS_RATIO_LIMITS = (1e-7, 1e3)
+RE_F_LIMITS = (1e-6, 1e12)
+RE_F_FLOOR = 10.0
+#: Below this speed (times A) the state is carried by the linear growth (see terminal_state).
+LINEAR_SPEED = 1e-6
+
+
+def check_solver_inputs(mass, amplitude, re_f):
+    """Validate (M, A, Re_f) for the solvers: finite, > 0, A/M and Re_f inside the limits.
+
+    Raises FlappingInputError with one line naming the limit (the CLI exits 2 on it).
+    """
+    mass, amplitude, re_f = check_inputs(mass, amplitude, re_f)
+    ratio = amplitude / mass
+    low, high = MASS_RATIO_LIMITS
+    if not low <= ratio <= high:
+        why = ('the plate relaxes within M/A periods and the half-stroke map needs '
+               f'> {int(5 * high)} RK4 steps per half stroke' if ratio > high else
+               'the change of speed per half stroke (~0.2 A/M) nears rounding')
+        raise FlappingInputError(
+            f'A/M = {ratio:g} is outside the solver\'s range [{low:g}, {high:g}] (the paper '
+            f'covers [0.01, 100]): beyond it {why}')
+    low, high = RE_F_LIMITS
+    if not low <= re_f <= high:
+        raise FlappingInputError(
+            f're_f = {re_f:g} is outside the solver\'s range [{low:g}, {high:g}]')
+    return mass, amplitude, re_f
+
+
+def _fold_pairs(speeds, ratio, evaluate):
+    """Brackets of fixed-point pairs hidden between grid points (just above a fold).
+
+    By the structure of the branches (:mod:`flapping_ros.bifurcation`: each speed is a fixed
+    point at exactly one Re_f = R(v), a fold is a local minimum (or maximum) of R), at fixed
+    Re_f two fixed points close to a fold exist exactly where r(v) = P(v)/v has a local
+    maximum above 1 (resp. minimum below 1) between them. So every interior local maximum of
+    r on the grid that is still below 1 (minimum above 1) is refined by Brent's method on
+    ln v; if the refined extremum crosses 1, its two sides are brackets.
+    Returns a list of (lo, hi, g_lo, g_hi) with g = P(v) - v.
+    """
+    from scipy.optimize import minimize_scalar
+
+    out = []
+    for i in range(1, speeds.size - 1):
+        is_max = ratio[i] >= ratio[i - 1] and ratio[i] >= ratio[i + 1] and ratio[i] < 1.0
+        is_min = ratio[i] <= ratio[i - 1] and ratio[i] <= ratio[i + 1] and ratio[i] > 1.0
+        if not (is_max or is_min):
+            continue
+        sign = -1.0 if is_max else 1.0
+
+        def objective(logv):
+            v = math.exp(logv)
+            return sign * float(evaluate(v)) / v
+
+        result = minimize_scalar(objective, bounds=(math.log(speeds[i - 1]),
+                                                    math.log(speeds[i + 1])),
+                                 method='bounded', options={'xatol': 1e-10})
+        extreme = sign * result.fun
+        if (is_max and extreme > 1.0) or (is_min and extreme < 1.0):
+            v = math.exp(result.x)
+            g_mid = (extreme - 1.0) * v
+            lo, hi = speeds[i - 1], speeds[i + 1]
+            out.append((lo, v, (ratio[i - 1] - 1.0) * lo, g_mid))
+            out.append((v, hi, g_mid, (ratio[i + 1] - 1.0) * hi))
+    return out
+
+
 def flight_branches(mass, amplitude, re_f, c=PAPER, n_grid=48, n_steps=None,
-                    speed_range=SPEED_RANGE):
+                    speed_range=SPEED_RANGE, progress=None):
     """Every flight branch v* > 0 (stable and unstable), slowest first, as FlightBranch.
 
     Searches P(v) - v for sign changes on ``n_grid`` log-spaced speeds in
     ``speed_range`` times A, with the sign at v -> 0+ taken from the exact stationary
-    multiplier, then refines each root to ~1e-13. Two branches closer together than the grid
-    spacing (only just above a fold) can be missed; :mod:`bifurcation` follows branches.
+    multiplier, adds the pairs of fixed points just above a fold that fall between two grid
+    points (:func:`_fold_pairs`), then refines each root to ~1e-12.
+    Below Re_f = RE_F_FLOOR (stiff: the linear drag grows like 1/Re_f) the search is first
+    made at RE_F_FLOOR: P rises strictly with Re_f at every speed (bifurcation module), so if
+    P(v) < v for all v there, the same holds at every lower Re_f and there are no branches.
+    ``progress``: None or a callable taking one line of text, called at each stage.
     """
-    mass, amplitude, re_f = check_inputs(mass, amplitude, re_f)
+    mass, amplitude, re_f = check_solver_inputs(mass, amplitude, re_f)
+    report = progress or (lambda text: None)
+    if re_f < RE_F_FLOOR:
+        report(f'checking for flight at Re_f = {RE_F_FLOOR:g} first (P rises with Re_f)')
+        if not flight_branches(mass, amplitude, RE_F_FLOOR, c, n_grid, n_steps, speed_range,
+                               progress):
+            return []
     speeds = amplitude * np.geomspace(speed_range[0], speed_range[1], n_grid)
     if n_steps is None:
         n_steps = steps_needed(speeds[-1], mass, amplitude, re_f, c)
+    report(f'Re_f = {re_f:g}: half-stroke map on {n_grid} speeds ({n_steps} RK4 steps each)')
     p, _ = half_stroke_map(speeds, mass, amplitude, re_f, c, n_steps)
     g = p - speeds
     lam0 = stationary_multiplier(mass, amplitude, re_f, c)
-    speeds = np.concatenate([[0.0], speeds])
-    g = np.concatenate([[lam0 - 1.0], g])
-    change = np.nonzero(np.sign(g[:-1]) * np.sign(g[1:]) < 0)[0]
-    if change.size == 0:
-        return []
-    lo, hi = speeds[change], speeds[change + 1]
+    grid = np.concatenate([[0.0], speeds])
+    g_grid = np.concatenate([[lam0 - 1.0], g])
+    change = np.nonzero(np.sign(g_grid[:-1]) * np.sign(g_grid[1:]) < 0)[0]
+    lo, hi = grid[change], grid[change + 1]
+    g_lo, g_hi = g_grid[change], g_grid[change + 1]
     # A bracket starting at 0 only tells the sign near 0: move its lower end off the origin.
     at_zero = lo == 0.0
     if np.any(at_zero):
         lo = lo.copy()
         lo[at_zero] = hi[at_zero] * 1e-6
-    p_lo, _ = half_stroke_map(lo, mass, amplitude, re_f, c, n_steps)
-    roots, slopes, means = _refine_roots(lo, hi, p_lo - lo, g[change + 1], mass, amplitude,
-                                         re_f, c, n_steps)
-    return [FlightBranch(float(v), float(u), 2.0 * amplitude / float(u),
-                         re_f * float(u) / amplitude, float(k), bool(k < 1.0))
-            for v, k, u in zip(roots, slopes, means)]
+        g_lo = g_lo.copy()
+        p_lo, _ = half_stroke_map(lo[at_zero], mass, amplitude, re_f, c, n_steps)
+        g_lo[at_zero] = p_lo - lo[at_zero]
+    report('looking for fixed-point pairs between grid speeds (folds)')
+    pairs = _fold_pairs(speeds, p / speeds,
+                        lambda v: half_stroke_map(v, mass, amplitude, re_f, c, n_steps)[0])
+    if pairs:
+        extra = np.array(pairs, dtype=float)
+        lo, hi = np.concatenate([lo, extra[:, 0]]), np.concatenate([hi, extra[:, 1]])
+        g_lo, g_hi = np.concatenate([g_lo, extra[:, 2]]), np.concatenate([g_hi, extra[:, 3]])
+    if lo.size == 0:
+        return []
+    report(f'refining {lo.size} fixed point(s)')
+    roots, slopes, means = _refine_roots(lo, hi, g_lo, g_hi, mass, amplitude, re_f, c,
+                                         n_steps, iterations=80)
+    order = [int(i) for i in np.argsort(roots)]
+    # one root per fixed point (brackets from the grid and from a fold pair can share a root)
+    order = [i for k, i in enumerate(order)
+             if k == 0 or roots[i] - roots[order[k - 1]] > 1e-9 * roots[i]]
+    return [FlightBranch(float(roots[i]), float(means[i]), 2.0 * amplitude / float(means[i]),
+                         re_f * float(means[i]) / amplitude, float(slopes[i]),
+                         bool(slopes[i] < 1.0))
+            for i in order]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -195,42 +343,89 @@ class TerminalState:
 
     stationary_stable: bool        # multiplier of v_x' = 0 below 1
     stationary_multiplier: float
-    branch: 'FlightBranch | None'  # None: it ends stationary
+    branch: 'FlightBranch | None'  # None: it ends stationary (or undetermined, see below)
     all_branches: tuple
+    #: v0 below LINEAR_SPEED A: half strokes of linear growth/decay (Floquet) from v0 to
+    #: LINEAR_SPEED A, where the map takes over (None: v0 was in the map's range).
+    linear_half_strokes: 'float | None' = None
+    #: Why no state can be given (None: the answer above holds).
+    undetermined: 'str | None' = None
 
     @property
     def strouhal(self):
+        if self.undetermined is not None:
+            return math.nan
         return math.inf if self.branch is None else self.branch.strouhal
 
     @property
     def mean_speed(self):
+        if self.undetermined is not None:
+            return math.nan
         return 0.0 if self.branch is None else self.branch.mean_speed
 
 
 def terminal_state(mass, amplitude, re_f, c=PAPER, v0=PAPER_INITIAL_SPEED,
-                   n_steps=None):
+                   n_steps=None, progress=None):
     """The state reached from v_x'(0) = v0 > 0 (paper: 0.01), without long integration.
 
     P is increasing, so the orbit from v0 moves monotonically (stroke to stroke) to the nearest
     fixed point in the direction of P(v0) - v0: the next branch above v0 if the plate speeds
     up, else the next one below it (or the stationary state).
+
+    Tiny v0 (below v_lin = LINEAR_SPEED A): there P(v) = lambda_0 v (1 + O(v/A)), with
+    lambda_0 the exact Floquet multiplier of v = 0 (stability.py): the nonlinear terms are
+    O(v_x^2/v_y^2) outside the stroke reversal and act over a time O(v_x/A) at it. If
+    P(v_lin)/v_lin - 1 has the sign of lambda_0 - 1 and differs from lambda_0 by less than
+    half of |ln lambda_0| (checked), P(v)/v - 1 keeps that sign on all of (0, v_lin]: there is
+    no fixed point there, and the orbit from v0 grows (lambda_0 > 1) or decays (< 1)
+    geometrically, ~ln(v_lin/v0)/ln(lambda_0) half strokes, through it. The same holds when
+    the correction has the sign of ln lambda_0 (it adds to the linear rate; for the paper's
+    constants above Re_f*, the subcritical side), whatever its size. So a growing orbit
+    reaches what the orbit from v_lin reaches, and a decaying one the stationary state.
+    If the check fails (Re_f within ~1e-6 relative of Re_f*, where a branch can pass below
+    v_lin), the state is reported as undetermined rather than guessed.
     """
     if not (math.isfinite(v0) and v0 > 0):
         raise FlappingInputError(f'initial speed v0 must be finite and > 0, got {v0!r}')
-    branches = flight_branches(mass, amplitude, re_f, c, n_steps=n_steps)
+    mass, amplitude, re_f = check_solver_inputs(mass, amplitude, re_f)
+    branches = flight_branches(mass, amplitude, re_f, c, n_steps=n_steps, progress=progress)
+    log_lam0 = float(stationary_log_multiplier(mass, amplitude, re_f, c))
     lam0 = stationary_multiplier(mass, amplitude, re_f, c)
-    p0, _ = half_stroke_map(v0, mass, amplitude, re_f, c, n_steps)
+    if not branches and log_lam0 < 0.0:
+        # No flight state and v = 0 attracts: P(v) < v everywhere (P(v) > v would need a
+        # fixed point above v, as P(v) < v for fast plates), so every orbit decays.
+        return TerminalState(True, lam0, None, (), None)
+    v_lin = LINEAR_SPEED * amplitude
+    linear = None
+    start = v0
+    if v0 < v_lin:
+        p_lin, _ = half_stroke_map(v_lin, mass, amplitude, re_f, c, n_steps)
+        log_ratio = math.log(float(p_lin) / v_lin) if p_lin > 0 else -math.inf
+        same_side = log_lam0 != 0.0 and log_ratio * log_lam0 > 0.0
+        # the nonlinear correction is small, or it pushes the same way as the linear rate
+        small = abs(log_ratio - log_lam0) <= 0.5 * abs(log_lam0)
+        along = (log_ratio - log_lam0) * log_lam0 > 0.0
+        if not (same_side and (small or along)):
+            return TerminalState(lam0 < 1.0, lam0, None, tuple(branches), None,
+                                 f'v0 = {v0:g} is below {v_lin:g} (= {LINEAR_SPEED:g} A) and '
+                                 f'Re_f is too close to Re_f* for the linear growth '
+                                 f'(multiplier {lam0:.12g}) to decide the state')
+        linear = math.log(v_lin / v0) / abs(log_lam0)
+        if log_lam0 < 0.0:
+            return TerminalState(lam0 < 1.0, lam0, None, tuple(branches), linear)
+        start = v_lin
+    p0, _ = half_stroke_map(start, mass, amplitude, re_f, c, n_steps)
     speeds = [b.speed_at_stroke_start for b in branches]
     reached = None
-    if p0 > v0:
-        above = [b for b, s in zip(branches, speeds) if s > v0]
+    if p0 > start:
+        above = [b for b, s in zip(branches, speeds) if s > start]
         reached = above[0] if above else None
     else:
-        below = [b for b, s in zip(branches, speeds) if s <= v0]
+        below = [b for b, s in zip(branches, speeds) if s <= start]
         reached = below[-1] if below else None
     if reached is not None and not reached.stable:
         reached = None  # only reachable exactly; numerically it would leave
-    return TerminalState(lam0 < 1.0, lam0, reached, tuple(branches))
+    return TerminalState(lam0 < 1.0, lam0, reached, tuple(branches), linear)
 
 
 @dataclasses.dataclass(frozen=True)
