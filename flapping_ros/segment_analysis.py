@@ -426,6 +426,35 @@ def _set_speed(trace, segment, rig):
     return float(speed)
 
 
+def _model_state(model):
+    """'flight', 'stationary' or 'undetermined' (the solver could not tell; see its reason)."""
+    if model.undetermined is not None:
+        return 'undetermined'
+    return 'stationary' if model.branch is None else 'flight'
+
+
+def _unanswered(trace, segment, f, start_speed, reason):
+    """A row without any number: the model cannot be evaluated for this segment's inputs, so
+    neither its prediction nor the sampling the segment needs (which the model sets) is known."""
+    p = segment.parameters
+    sl = slice(segment.start, segment.stop)
+    t = trace.time[sl] * f
+    result = SegmentResult(
+        rig=trace.namespace, index=segment.index, cause=segment.cause,
+        t_start=segment.t_start * f, t_end=segment.t_end * f,
+        time_start_s=segment.t_start, time_end_s=segment.t_end,
+        re_f=p.re_f, amplitude=p.amplitude, mass=p.mass, half_strokes=0,
+        initial_speed=start_speed, tau_fit=None, tau_fit_from=None, tau_fit_to=None,
+        tau_fit_points=0, tau_fit_rms=None, tau_note='', tau_model=None,
+        state='unanswered', settled=False, mean_speed=None, strouhal=None, re_u=None,
+        settle_note=reason, model_state='unanswered', model_strouhal=None, model_re_u=None,
+        model_mean_speed=None, run=trace.run, node=trace.node, run_label=trace.label,
+        start_recorded=segment.start_recorded)
+    empty = HalfStrokes(np.empty(0), np.empty(0), np.empty(0), math.nan)
+    return SegmentData(result, t, trace.vx[sl] / (p.rig().chord * f), empty,
+                       GrowthFit(None, note=reason), p.constants())
+
+
 def analyze_segment(trace, segment, t_origin=0.0):
     """Analyse one segment; returns SegmentData (its .result is the table row)."""
     p = segment.parameters
@@ -448,7 +477,10 @@ def analyze_segment(trace, segment, t_origin=0.0):
         start_speed = abs(float(probe.speed_at_start[0]))
     else:
         start_speed = abs(float(vx[0])) if len(vx) else None
-    tau_model, model = predict(p, start_speed)
+    try:
+        tau_model, model = predict(p, start_speed)
+    except FlappingInputError as error:   # outside the solvers' limits: no number, and why
+        return _unanswered(trace, segment, f, start_speed, f'no model prediction: {error}')
     branch = model.branch
     c = p.constants()
     stable = tuple(b.speed_at_stroke_start for b in model.all_branches if b.stable)
@@ -485,10 +517,10 @@ def analyze_segment(trace, segment, t_origin=0.0):
         tau_model=tau_model,
         state=end.state, settled=end.settled, mean_speed=end.mean_speed,
         strouhal=end.strouhal, re_u=end.re_u, settle_note=end.note,
-        model_state='stationary' if branch is None else 'flight',
-        model_strouhal=math.inf if branch is None else branch.strouhal,
-        model_re_u=0.0 if branch is None else branch.re_u,
-        model_mean_speed=0.0 if branch is None else branch.mean_speed,
+        model_state=_model_state(model),
+        model_strouhal=None if model.undetermined else model.strouhal,
+        model_re_u=None if model.undetermined else 0.0 if branch is None else branch.re_u,
+        model_mean_speed=None if model.undetermined else model.mean_speed,
         run=trace.run, node=trace.node, run_label=trace.label,
         start_recorded=segment.start_recorded,
         samples_per_stroke=verdict.samples_per_stroke, samples_needed=verdict.needed_strouhal,

@@ -426,3 +426,30 @@ def test_restart_with_publisher_gids(tmp_path):
     assert [p.re_f for p in one.parameters] == [1e4]
     assert [(p.re_f, p.amplitude) for p in two.parameters] == [(300.0, 0.5)]
     assert one.first_wall_ns < two.first_wall_ns
+
+
+def test_segment_outside_the_solver_limits_has_no_number_and_says_why(tmp_path, capsys,
+                                                                       monkeypatch):
+    """A segment the solvers refuse (e.g. A/M beyond 1e3 from a real rig's bag) gets a row with
+    no St, no tau' and the solver's reason; the other rows and the exit code stand."""
+    import flapping_ros.segment_analysis as sa
+    path = tmp_path / 'bag'
+    writer = ip.open_bag(path)
+    rig = ip.InProcessRig(writer, ip.values())
+    rig.advance(30)
+    writer.close()
+    real = sa.predict
+
+    def refuse(parameters, initial_speed):
+        real(parameters, initial_speed)          # the real solver would answer here ...
+        raise FlappingInputError('A/M = 2e+04 is beyond the solvers\' limit 1e3')
+
+    monkeypatch.setattr(sa, 'predict', refuse)
+    (row,) = _analyze_json(path, capsys)[0]['segments']
+    assert row['state'] == 'unanswered' and row['model_state'] == 'unanswered'
+    for key in ('strouhal', 're_u', 'tau_fit', 'tau_model', 'model_strouhal', 'last_strouhal'):
+        assert row[key] is None, key
+    assert "beyond the solvers' limit" in row['settle_note']
+    code = cli.main(['analyze', str(path), '--no-figures', '-q'])
+    out = capsys.readouterr()
+    assert code == 0 and 'unanswered' in out.out and 'Traceback' not in out.err
