@@ -359,6 +359,11 @@ def main(argv=None):
     print(f'sim/wall drift (odom stamp vs receive time, median of first vs last 10 s): '
           f'{drift:+.3f} ms over {wall / 60:.2f} min; p99 of the delivery lag above the '
           f'start: {lag99:.2f} ms')
+    dropped = [float(v['dropped_sim_time']) for _, v in diagnostics if 'dropped_sim_time' in v]
+    if dropped:   # a backlog beyond catch_up_limit stops the rig's clock (counted, not a hole)
+        print(f'simulation time the rig dropped (its clock stood still, diagnostics '
+              f'dropped_sim_time): {dropped[-1] * 1e3:.3f} ms; drift less that: '
+              f'{drift - dropped[-1] * 1e3:+.3f} ms')
     for name in ('sim', 'record'):
         samples = rss[name]
         print(f'RSS {name:<6}: start {samples[0][1]:.1f} MB, end {samples[-1][1]:.1f} MB, '
