@@ -7,7 +7,8 @@ steps), the pacing :class:`flapping_ros.realtime.RealTimeSchedule`, the paramete
 Topics (relative names, so ``__ns`` and remapping work): ``odom`` (nav_msgs/Odometry, frame
 ``odom``, child ``plate``; x forward, z = the paper's heave y, SI), ``wrench/lift``,
 ``wrench/drag``, ``wrench/aero`` (geometry_msgs/WrenchStamped, frame ``plate``, N for the whole
-span), ``diagnostics`` (diagnostic_msgs/DiagnosticArray, low rate), ``rig/parameters``
+span; with ``force_noise_std`` / ``force_bias`` they carry a sensor's noise and bias, see
+:mod:`flapping_ros.sensor_noise`, odom and the physics never do), ``diagnostics`` (diagnostic_msgs/DiagnosticArray, low rate), ``rig/parameters``
 (rcl_interfaces/ParameterEvent, reliable + transient local: the complete effective parameter set
 at start, whenever a change takes effect, and at each reset) and ``/clock``. Every stamp is the
 simulation time. Services ``~/reset`` (std_srvs/Trigger) and ``~/pause`` (std_srvs/SetBool).
@@ -47,6 +48,7 @@ from .integrate import STEP_RULE
 from .live_rig import LiveRig
 from . import realtime
 from .realtime import RealTimeSchedule
+from .sensor_noise import measured_forces
 from .sim_parameters import SIM_PARAMETERS, SimSettings
 
 NODE_NAME = 'flapping_sim'
@@ -102,6 +104,8 @@ def _descriptor(spec):
         descriptor.additional_constraints = f'> {spec.low:g} (lower bound excluded)'
     elif spec.name == 'dt':
         descriptor.additional_constraints = STEP_RULE
+    elif spec.integer:
+        descriptor.additional_constraints = 'a whole number (integers are accepted)'
     return descriptor
 
 
@@ -553,7 +557,7 @@ class SimNode(Node):
             self.get_logger().info(
                 f'{event.kind} took effect at t = {event.stamp_ns * 1e-9:.6f} s')
         if sample is not None:
-            self._publish_or_count(sample, effective['publish_clock'])
+            self._publish_or_count(sample, effective)
             self._window.busy += time.monotonic() - now
         if dropped is not None:
             self._report_drop(*dropped)
@@ -579,10 +583,10 @@ class SimNode(Node):
             f'({count} time{"s" if count > 1 else ""} since the last such warning); no stamp '
             'skipped')
 
-    def _publish_or_count(self, sample, publish_clock):
+    def _publish_or_count(self, sample, settings):
         """Publish a state; a state that cannot be published is counted as a missing stamp."""
         try:
-            self._publish_sample(sample, publish_clock)
+            self._publish_sample(sample, settings)
         except Exception as error:   # rclpy refused the message (e.g. the context is closing)
             if self._stop.is_set():
                 return
@@ -609,19 +613,22 @@ class SimNode(Node):
                 f'{gap[1] * 1e-9:.6f} s ({self._missing_stamps} missing since start)')
             self._publish_diagnostics(time.monotonic())
 
-    def _publish_sample(self, sample, publish_clock):
+    def _publish_sample(self, sample, settings):
+        """Publish a state: odom exact, the wrenches as the sensor measures them (noise and
+        bias of :mod:`flapping_ros.sensor_noise`, per ``settings`` in force at the state)."""
         _set_stamp(self._stamp, sample.stamp_ns)
         odom = self._odom
         position, twist = odom.pose.pose.position, odom.twist.twist.linear
         position.x, position.z = sample.position_m
         twist.x, twist.z = sample.velocity_m_s
         self._odom_pub.publish(odom)
-        for message, force, publisher in zip(self._wrenches,
-                                             (sample.lift_n, sample.drag_n, sample.aero_n),
-                                             self._wrench_pubs):
+        forces = measured_forces(sample.lift_n, sample.drag_n, sample.steps,
+                                 settings['force_noise_std'], settings['force_bias'],
+                                 settings['noise_seed'])
+        for message, force, publisher in zip(self._wrenches, forces, self._wrench_pubs):
             message.wrench.force.x, message.wrench.force.z = force
             publisher.publish(message)
-        if publish_clock:
+        if settings['publish_clock']:
             self._clock_pub.publish(self._clock_msg)
 
     def _publish_diagnostics(self, now):
@@ -651,7 +658,9 @@ class SimNode(Node):
         stamp = sample.stamp_ns
         values = {
             're_f': settings['re_f'], 'amplitude': settings['amplitude'],
-            'mass': settings['mass'], 'attack_angle': alpha,
+            'mass': settings['mass'], 'force_noise_std': settings['force_noise_std'],
+            'force_bias': settings['force_bias'], 'noise_seed': int(settings['noise_seed']),
+            'attack_angle': alpha,
             'attack_angle_deg': math.degrees(alpha), 'reynolds': reynolds,
             'stroke_count': sample.steps // rig.steps_per_period,
             'stroke_averaged_speed': mean_speed,

@@ -26,7 +26,8 @@ SPEED_CAP_PER_AMPLITUDE = 20.0
 
 @dataclasses.dataclass(frozen=True)
 class ParameterSpec:
-    """One node parameter: float (closed range [low, high]) or bool."""
+    """One node parameter: float (closed range [low, high]; ``integer``: whole numbers only)
+    or bool."""
 
     name: str
     default: object
@@ -35,6 +36,7 @@ class ParameterSpec:
     high: float = None
     read_only: bool = False
     kind: str = 'float'
+    integer: bool = False
 
     def check(self, value):
         """Return ``value`` converted to the parameter's type, or raise FlappingInputError."""
@@ -54,6 +56,8 @@ class ParameterSpec:
             raise FlappingInputError(
                 f'{self.name} = {number:g} is out of range [{self.low:g}, {self.high:g}] '
                 f'({self.description.split(";")[0]})')
+        if self.integer and not number.is_integer():
+            raise FlappingInputError(f'{self.name} must be a whole number, got {value!r}')
         return number
 
 
@@ -93,6 +97,17 @@ SIM_PARAMETERS = types.MappingProxyType({spec.name: spec for spec in (
                   'clock]; live (does not change the trajectory)', 1.0, 2000.0),
     ParameterSpec('diagnostics_rate_hz', 2.0, 'rate of the diagnostics topic [Hz, wall '
                   'clock]; live', 0.1, 50.0),
+    ParameterSpec('force_noise_std', 0.0, 'standard deviation of the white Gaussian noise '
+                  'added to each x and z component of the published wrench/lift and '
+                  'wrench/drag [N] (wrench/aero = their sum); never to the physics; live',
+                  0.0, 1.0e3),
+    ParameterSpec('force_bias', 0.0, 'bias added to each x and z component of the published '
+                  'wrench/lift and wrench/drag [N] (wrench/aero = their sum, so 2 x bias); '
+                  'never to the physics; live', -1.0e3, 1.0e3),
+    ParameterSpec('noise_seed', 0.0, 'seed of the force noise, a whole number [-]: the noise '
+                  'of the state at physics step n is numpy.random.default_rng([noise_seed, '
+                  'n]).standard_normal(4), so a re-run reproduces it; live', 0.0,
+                  float(2 ** 32 - 1), integer=True),
     ParameterSpec('publish_clock', True, 'publish the simulation time on /clock; live '
                   '(turn off for all but one of several rigs side by side)', kind='bool'),
     *_constant_specs(),
