@@ -20,6 +20,14 @@ stamp, Re outside [10, 1e5] (the range the paper's eq. 2.4 is written for), and 
 :data:`MIN_SPEED_FRACTION` of the peak heave speed 2 pi a f (around stroke reversal, where the
 attack angle swings through 180 deg within a fraction of a period: unsteady, and force noise
 is amplified by 1/|v|^3 there).
+
+Weights: a force sensor's noise is about the same in newtons for every sample, so the noise of
+C_L and C_D is sigma_F / (1/2 rho l s |v|^2) (the noise of one force component projected on the
+lift or drag direction), largest where the plate is slow. When the rig/parameters of every
+used sample state the sensor's noise (``force_noise_std`` > 0 [N], as the simulated rig
+publishes it), the coefficients get these sigmas and the fit weights them (absolute sigmas);
+otherwise every sample weighs the same and the standard errors come from the residual variance
+(which understates them when the plate's speed varies much).
 """
 import dataclasses
 import math
@@ -45,10 +53,15 @@ class RecordingCoefficients:
     total: int
     dropped: dict       # reason -> count
     namespaces: list
+    force_noise_std: 'float | None' = None   # [N] the sigmas come from, or None (unweighted)
 
     def report_lines(self):
         lines = [f'{self.used} of {self.total} samples used (quasi-steady): '
                  + ', '.join(self.namespaces)]
+        if self.force_noise_std is not None:
+            lines.append(f'weighted by the recorded force_noise_std (up to '
+                         f'{self.force_noise_std:g} N) '
+                         '(C_L, C_D sigmas = force_noise_std / (1/2 rho l s |v|^2))')
         lines += [f'dropped {count}: {reason}' for reason, count in self.dropped.items() if count]
         return lines
 
@@ -123,7 +136,8 @@ def coefficients_from_bag(path, min_speed_fraction=MIN_SPEED_FRACTION, re_range=
                f'Re outside [{re_range[0]:g}, {re_range[1]:g}]': 0,
                f'speed below {min_speed_fraction:g} of the peak heave speed 2 pi a f': 0}
     keys = list(reasons)
-    columns = {k: [] for k in ('alpha', 're', 'c_l', 'c_d')}
+    columns = {k: [] for k in ('alpha', 're', 'c_l', 'c_d', 'sigma')}
+    noise_levels = set()
     total = 0
     for ns in namespaces:
         stamps = np.array(sorted(odom[ns]), dtype=np.int64)
@@ -170,12 +184,20 @@ def coefficients_from_bag(path, min_speed_fraction=MIN_SPEED_FRACTION, re_range=
             columns['c_d'].append(-(drag[ok, 0] * vx[ok] + drag[ok, 1] * vz[ok]) / q)
             columns['alpha'].append(np.arctan2(np.abs(vz[ok]), np.abs(vx[ok])))
             columns['re'].append(re[ok])
+            noise = values.get('force_noise_std')
+            noise = (float(noise) if isinstance(noise, (int, float)) and not isinstance(
+                noise, bool) and math.isfinite(noise) and noise > 0 else math.nan)
+            noise_levels.add(noise)
+            columns['sigma'].append(noise / (q / speed[ok]))
     data = {k: np.concatenate(v) if v else np.zeros(0) for k, v in columns.items()}
     used = int(data['alpha'].size)
     if used == 0:
         raise FlappingInputError(
             f'{bag.mcap_path}: no sample where the quasi-steady model applies ('
             + ', '.join(f'{k}: {n}' for k, n in reasons.items() if n) + ')')
+    weighted = bool(np.all(np.isfinite(data['sigma'])))
+    sigma = data['sigma'] if weighted else None
     coefficient_data = CoefficientData(data['alpha'], data['re'], data['c_l'], data['c_d'],
-                                       None, None, str(path))
-    return RecordingCoefficients(coefficient_data, used, total, reasons, namespaces)
+                                       sigma, sigma, str(path))
+    stated = max(noise_levels) if weighted else None   # (several levels: the largest)
+    return RecordingCoefficients(coefficient_data, used, total, reasons, namespaces, stated)
