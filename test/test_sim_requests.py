@@ -87,6 +87,8 @@ MALFORMED = [   # (parameter message, a word the reason must contain)
     (ParameterMsg(name='publish_clock', value=double(1.0)), 'publish_clock'),
     (ParameterMsg(name='re_f', value=double(math.nan)), 're_f'),
     (ParameterMsg(name='dt', value=double(0.002)), 'dt'),
+    (ParameterMsg(name='force_noise_std', value=double(-0.1)), 'force_noise_std'),
+    (ParameterMsg(name='noise_seed', value=double(1.5)), 'whole number'),
     (ParameterMsg(name='', value=double(1.0)), 'empty name'),
     (ParameterMsg(name='no_such_parameter', value=double(1.0)), 'no_such_parameter'),
 ]
