@@ -16,6 +16,10 @@
     publish_rate_hz: 1000.0   # odom, wrench/lift, wrench/drag, wrench/aero, /clock
     diagnostics_rate_hz: 2.0
     publish_clock: true
+    # A force sensor's white noise and bias on the published wrenches only (never the physics)
+    force_noise_std: 0.0   # [N] per x/z component of wrench/lift and wrench/drag
+    force_bias: 0.0        # [N] added to each of those components
+    noise_seed: 0          # whole number; the noise at step n is default_rng([seed, n])
     # The rig for SI output (read-only: set here or with -p at start)
     chord: 0.05            # l [m]
     span: 0.25             # s [m]; forces are for the whole span
