@@ -337,7 +337,7 @@ def test_wrench_noise_statistics_and_same_seed(noisy_run, monkeypatch):
     monkeypatch.setattr(ref, 'C_L_I', TRUTH['c_l_i'])
     monkeypatch.setattr(ref, 'C_D_PI2_HR', TRUTH['c_d_pi2_hr'])
     a, b = noisy_run['bags']['/a'], noisy_run['bags']['/b']
-    off = _noise_off_stamp(b)
+    off = _noise_off_stamp(b) or math.inf
     for bag, bias in ((a, 0.0), (b, BIAS)):
         stamps = sorted(s for s in set(bag['odom']) & set(bag['lift']) & set(bag['drag'])
                         if s < off)
