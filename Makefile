@@ -5,7 +5,7 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
-# Fast DDS: shared memory and UDP on 127.0.0.1 only (README, "Network"). To use the network:
+# Fast DDS: shared memory and UDP on 127.0.0.1 only (docs/live-rig.md, "Network"). To use the network:
 #   make sim ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET FASTDDS_PROFILE=
 FASTDDS_PROFILE ?= $(abspath config/fastdds_localhost.xml)
 ifneq ($(FASTDDS_PROFILE),)

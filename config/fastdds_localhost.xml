@@ -11,7 +11,7 @@
   and an unrestricted UDPv4 transport of its own to these; the latter's two send-only sockets
   are then bound to 0.0.0.0 and to the external address (nothing is sent to a non-loopback
   destination). With ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT this profile alone is used and
-  every socket is on 127.0.0.1. See README, "Network".
+  every socket is on 127.0.0.1. See docs/live-rig.md, "Network".
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>

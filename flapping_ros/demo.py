@@ -1,4 +1,4 @@
-"""The README's demo: the live rig in real time, recorded, re_f changed live, then analysed.
+"""The demo (docs/live-rig.md): the live rig in real time, recorded, re_f changed live, then analysed.
 
 ``python -m flapping_ros.demo`` (``make demo``) starts ``record`` and ``sim`` (config/sim.yaml,
 a plate flapping at 4 Hz) as separate processes, changes ``re_f`` with rclpy parameter calls

@@ -26,7 +26,7 @@ from .integrate import PAPER_INITIAL_SPEED, rk4
 from .rig import check_inputs
 from .stability import stationary_log_multiplier, stationary_multiplier
 
-#: Minimum RK4 steps per half stroke; the README gives the measured error against solve_ivp.
+#: Minimum RK4 steps per half stroke; docs/model.md gives the measured error against solve_ivp.
 DEFAULT_STEPS = 200
 #: Largest RK4 step times the local rate bound (see :func:`steps_needed`).
 STEP_RATE_PRODUCT = 0.25

@@ -93,4 +93,4 @@ def test_localhost_with_profile_receives_only_on_loopback(launch, ros_env, tmp_p
             f'{name}: more than one send socket per address: {_describe(off_loopback)}'
         if not off_loopback:
             pytest.fail(f'{name}: no socket off loopback any more: the LOCALHOST exception is '
-                        f'gone, update README "Network" and this test ({_describe(found)})')
+                        f'gone, update docs/live-rig.md "Network" and this test ({_describe(found)})')

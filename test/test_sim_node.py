@@ -177,7 +177,7 @@ def dimensionless(odom):
 def reference_states(pieces, v0, times, x0=0.0):
     """scipy solve_ivp (rtol 1e-10) through [(t_start, t_end, M, A, Re_f)]: (x', v_x') at times.
 
-    The rig's fixed RK4 steps (dt = 1e-3) agree with it to ~1e-6 relative (README); a change
+    The rig's fixed RK4 steps (dt = 1e-3) agree with it to ~1e-6 relative (docs/model.md); a change
     applied one tick (>= 10 steps) early or late shows as > 1e-4.
     """
     times = np.asarray(times, dtype=float)

@@ -37,7 +37,7 @@ def reference_gap(v, mass, amplitude, re_f):
 
 
 def _blend(alpha):
-    """The paper's f renormalised to vanish at 90 deg (README 'Flight in every direction')."""
+    """The paper's f renormalised to vanish at 90 deg (docs/model.md 'Flight in every direction')."""
     return (ref.f(alpha) - ref.f(math.pi / 2)) / (1.0 - ref.f(math.pi / 2))
 
 

@@ -49,7 +49,7 @@ def test_every_branch_is_a_fixed_point_with_the_right_stability(case):
     for branch in branches:
         v = branch.speed_at_stroke_start
         p, mean = ivp_half_stroke(v, *case)
-        # RK4 with 200 steps per half stroke: ~1e-8 near the slow branches (README).
+        # RK4 with 200 steps per half stroke: ~1e-8 near the slow branches (docs/model.md).
         assert p == pytest.approx(v, rel=5e-8)
         assert branch.mean_speed == pytest.approx(mean, rel=5e-8)
         h = 1e-5 * v
