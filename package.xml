@@ -23,6 +23,9 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>launch_xml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- rosdep has no key for the mcap library itself; this pip key installs it as a dependency. -->
   <exec_depend>mcap-ros2-support</exec_depend>

@@ -15,7 +15,12 @@
     real_time_factor: 1.0  # simulated seconds per wall-clock second
     publish_rate_hz: 1000.0   # odom, wrench/lift, wrench/drag, wrench/aero, /clock
     diagnostics_rate_hz: 2.0
-    publish_clock: true
+    publish_clock: true    # read-only; false: no /clock publisher at all (all but one rig)
+    # Odom's covariance diagonals (live): [m^2] / [m^2/s^2] linear, [rad^2] / [rad^2/s^2] rotational
+    pose_covariance: 1.0e-9
+    twist_covariance: 1.0e-9
+    # frame_prefix is left out on purpose: its default follows the namespace (rig2/odom under
+    # /rig2); a value here would apply to the rig in every namespace.
     # A force sensor's white noise and bias on the published wrenches only (never the physics)
     force_noise_std: 0.0   # [N] per x/z component of wrench/lift and wrench/drag
     force_bias: 0.0        # [N] added to each of those components

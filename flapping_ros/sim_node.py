@@ -5,12 +5,16 @@ steps), the pacing :class:`flapping_ros.realtime.RealTimeSchedule`, the paramete
 :mod:`flapping_ros.sim_parameters`. This module only turns them into ROS interfaces.
 
 Topics (relative names, so ``__ns`` and remapping work): ``odom`` (nav_msgs/Odometry, frame
-``odom``, child ``plate``; x forward, z = the paper's heave y, SI), ``wrench/lift``,
+``odom``, child ``plate``, both after ``frame_prefix``, by default the namespace: ``rig2/odom``
+under ``/rig2``; x forward, z = the paper's heave y, SI; diagonal covariances
+``pose_covariance`` / ``twist_covariance``), ``wrench/lift``,
 ``wrench/drag``, ``wrench/aero`` (geometry_msgs/WrenchStamped, frame ``plate``, N for the whole
 span; with ``force_noise_std`` / ``force_bias`` they carry a sensor's noise and bias, see
 :mod:`flapping_ros.sensor_noise`, odom and the physics never do), ``diagnostics`` (diagnostic_msgs/DiagnosticArray, low rate), ``rig/parameters``
 (rcl_interfaces/ParameterEvent, reliable + transient local: the complete effective parameter set
-at start, whenever a change takes effect, and at each reset) and ``/clock``. Every stamp is the
+at start, whenever a change takes effect, and at each reset) and ``/clock`` (only with
+``publish_clock``, read-only; another ``/clock`` publisher is reported with a WARN naming it, at
+the end of the start-up wait and by the graph check). Every stamp is the
 simulation time. Services ``~/reset`` (std_srvs/Trigger) and ``~/pause`` (std_srvs/SetBool).
 
 Threads: the executor (main thread) serves parameters and services; a pacing thread ticks at
@@ -32,6 +36,7 @@ from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import (FloatingPointRange, ParameterDescriptor, ParameterEvent,
                                 ParameterType, SetParametersResult)
+from rclpy.clock import Clock as RosClock, ClockType
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -42,6 +47,7 @@ from std_srvs.srv import SetBool, Trigger
 from .cli import OneLineArgumentParser, report_error
 from .constants import CONSTANT_SPECS, load_yaml_mapping
 from .errors import FlappingInputError
+from .frames import ODOM_FRAME, PLATE_FRAME, default_frame_prefix, frame_id
 from .node_runtime import describe_exception, init_context, own_arguments, stop_on_signals
 from .parameter_services import ParameterServices, guarded
 from .integrate import STEP_RULE
@@ -97,10 +103,16 @@ def _descriptor(spec):
     if spec.kind == 'bool':
         descriptor.type = ParameterType.PARAMETER_BOOL
         return descriptor
+    if spec.kind == 'string':
+        descriptor.type = ParameterType.PARAMETER_STRING
+        descriptor.additional_constraints = 'empty, or ends in "/"; no leading "/"'
+        return descriptor
     descriptor.type = ParameterType.PARAMETER_DOUBLE
     descriptor.floating_point_range = [FloatingPointRange(from_value=float(spec.low),
                                                           to_value=float(spec.high), step=0.0)]
     if spec.name in CONSTANT_SPECS and not CONSTANT_SPECS[spec.name][3]:
+        descriptor.additional_constraints = f'> {spec.low:g} (lower bound excluded)'
+    elif not spec.low_inclusive:
         descriptor.additional_constraints = f'> {spec.low:g} (lower bound excluded)'
     elif spec.name == 'dt':
         descriptor.additional_constraints = STEP_RULE
@@ -131,6 +143,11 @@ def _twin_message(found):
 
 def _join(namespace, name):
     return f'{namespace.rstrip("/")}/{name}'
+
+
+def _diagonal_covariance(variance):
+    """A row-major 6x6 covariance with ``variance`` on the diagonal, 0 elsewhere."""
+    return [variance if row == column else 0.0 for row in range(6) for column in range(6)]
 
 
 def _sim_seconds(nanoseconds):
@@ -177,6 +194,7 @@ class SimNode(Node):
         self._next_warning = 0.0
         self._fqn = self.get_fully_qualified_name()
         self._graph_conflict = None
+        self._clock_others = None   # other /clock publishers last reported (see _clock_check)
         self.refused = None   # why this rig stopped for a twin found after its start
         self._started_at = time.time()   # UNIX s; diagnostics `started_at` (twins: see above)
         self._refuse_twins()
@@ -184,7 +202,9 @@ class SimNode(Node):
         self._odom_pub = self.create_publisher(Odometry, 'odom', STREAM_QOS)
         self._wrench_pubs = [self.create_publisher(WrenchStamped, f'wrench/{part}', STREAM_QOS)
                              for part in ('lift', 'drag', 'aero')]
-        self._clock_pub = self.create_publisher(Clock, '/clock', STREAM_QOS)
+        # publish_clock is read-only: with false, no /clock publisher exists at all.
+        self._clock_pub = (self.create_publisher(Clock, '/clock', STREAM_QOS)
+                           if requested['publish_clock'] else None)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
         self._parameters_pub = self.create_publisher(ParameterEvent, 'rig/parameters',
                                                      LATCHED_QOS)
@@ -198,7 +218,10 @@ class SimNode(Node):
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
         self._publish_parameters(self._rig.effective, self._rig.stamp_ns())
-        self.create_timer(GRAPH_CHECK_PERIOD, guarded(self, 'graph check', self._watch_graph))
+        # (On the steady clock: with use_sim_time the node's ROS clock follows /clock, which
+        # stands still while paused and does not exist with publish_clock false.)
+        self.create_timer(GRAPH_CHECK_PERIOD, guarded(self, 'graph check', self._watch_graph),
+                          clock=RosClock(clock_type=ClockType.STEADY_TIME))
         self.create_subscription(DiagnosticArray, 'diagnostics', guarded(
             self, 'diagnostics', lambda message: self._on_diagnostics(message)), 10)
         self._thread = threading.Thread(target=self._run, name='flapping_sim_pacing',
@@ -213,7 +236,7 @@ class SimNode(Node):
         parameter here; each of ours is read back and undeclared (to be declared again with
         its descriptor and the validated value), an unknown one is warned about and undeclared.
         """
-        values = {}
+        values = {'frame_prefix': default_frame_prefix(self.get_namespace())}
         for name in self.list_parameters([], 0).names:
             if name in SIM_PARAMETERS:
                 values[name] = self.get_parameter(name).value
@@ -260,11 +283,31 @@ class SimNode(Node):
             if found and (complete or now >= deadline + DISCOVERY_WAIT):
                 raise FlappingInputError(_twin_message(found))
             if (now >= deadline and not found) or self._stop.wait(0.05):
+                self._clock_check()
                 return
+
+    def _clock_check(self):
+        """WARN (once per change) when another node publishes /clock while this rig does too
+        (at the end of the start-up wait, then with every graph check)."""
+        if not self._requested['publish_clock']:
+            return
+        names = {_join(p.node_namespace, p.node_name)
+                 for p in self.get_publishers_info_by_topic('/clock')} - {self._fqn}
+        if any(name.endswith(_UNKNOWN_NODE) for name in names):
+            names = {n for n in names if not n.endswith(_UNKNOWN_NODE)} | {'(name not yet known)'}
+        text = ', '.join(sorted(names)) or None
+        if text == self._clock_others:
+            return
+        self._clock_others = text
+        if text:
+            self.get_logger().warning(
+                f'/clock already has another publisher (node {text}): two simulation times on '
+                'one /clock; start all but one rig with -p publish_clock:=false')
 
     def _watch_graph(self):
         """Timer: a twin or another odom publisher that discovery showed only after the start
         is reported, loudly (which twin stops is decided by :meth:`_on_diagnostics`)."""
+        self._clock_check()
         found, complete = self._conflicts()
         if found and not complete:
             return   # (look again when the node's name is known)
@@ -340,13 +383,16 @@ class SimNode(Node):
     def _build_messages(self):
         self._stamp = Time()
         self._odom = Odometry()
-        self._odom.header.frame_id, self._odom.child_frame_id = 'odom', 'plate'
+        prefix = self._requested['frame_prefix']
+        odom_frame, plate_frame = frame_id(prefix, ODOM_FRAME), frame_id(prefix, PLATE_FRAME)
+        self._odom.header.frame_id, self._odom.child_frame_id = odom_frame, plate_frame
+        self._covariances = None   # (pose, twist) variances on the diagonals now
         self._odom.header.stamp = self._stamp
         self._odom.pose.pose.orientation.w = 1.0   # the plate stays horizontal (theta = 0)
         self._wrenches = []
         for _ in self._wrench_pubs:
             message = WrenchStamped()
-            message.header.frame_id = 'plate'
+            message.header.frame_id = plate_frame
             message.header.stamp = self._stamp
             self._wrenches.append(message)
         self._clock_msg = Clock()
@@ -618,6 +664,11 @@ class SimNode(Node):
         bias of :mod:`flapping_ros.sensor_noise`, per ``settings`` in force at the state)."""
         _set_stamp(self._stamp, sample.stamp_ns)
         odom = self._odom
+        covariances = (settings['pose_covariance'], settings['twist_covariance'])
+        if covariances != self._covariances:   # (live parameters: rebuilt only on a change)
+            self._covariances = covariances
+            odom.pose.covariance = _diagonal_covariance(covariances[0])
+            odom.twist.covariance = _diagonal_covariance(covariances[1])
         position, twist = odom.pose.pose.position, odom.twist.twist.linear
         position.x, position.z = sample.position_m
         twist.x, twist.z = sample.velocity_m_s
@@ -628,7 +679,7 @@ class SimNode(Node):
         for message, force, publisher in zip(self._wrenches, forces, self._wrench_pubs):
             message.wrench.force.x, message.wrench.force.z = force
             publisher.publish(message)
-        if settings['publish_clock']:
+        if self._clock_pub is not None:
             self._clock_pub.publish(self._clock_msg)
 
     def _publish_diagnostics(self, now):

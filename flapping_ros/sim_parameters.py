@@ -14,6 +14,7 @@ import types
 
 from .constants import CONSTANT_SPECS, AeroConstants, check_constant
 from .errors import FlappingInputError
+from .frames import check_frame_prefix
 from .integrate import PAPER_INITIAL_SPEED, STEP_RULE, check_step
 from .return_map import rate_bound
 from .rig import RigDimensions
@@ -37,6 +38,9 @@ class ParameterSpec:
     read_only: bool = False
     kind: str = 'float'
     integer: bool = False
+    low_inclusive: bool = True
+    validate: object = None     # kind 'string': a function returning the value or raising
+
 
     def check(self, value):
         """Return ``value`` converted to the parameter's type, or raise FlappingInputError."""
@@ -44,6 +48,10 @@ class ParameterSpec:
             if not isinstance(value, bool):
                 raise FlappingInputError(f'{self.name} must be true or false, got {value!r}')
             return value
+        if self.kind == 'string':
+            if not isinstance(value, str):
+                raise FlappingInputError(f'{self.name} must be a string, got {value!r}')
+            return self.validate(value)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise FlappingInputError(f'{self.name} must be a number, got {value!r}')
         number = float(value)
@@ -52,6 +60,10 @@ class ParameterSpec:
                                      f'allowed [{self.low:g}, {self.high:g}]')
         if self.name in CONSTANT_SPECS:
             return check_constant(self.name, number)
+        if not self.low_inclusive and number <= self.low:
+            raise FlappingInputError(
+                f'{self.name} = {number:g} must be > {self.low:g} (allowed ({self.low:g}, '
+                f'{self.high:g}]; {self.description.split(";")[0]})')
         if not self.low <= number <= self.high:
             raise FlappingInputError(
                 f'{self.name} = {number:g} is out of range [{self.low:g}, {self.high:g}] '
@@ -108,8 +120,22 @@ SIM_PARAMETERS = types.MappingProxyType({spec.name: spec for spec in (
                   'of the state at physics step n is numpy.random.default_rng([noise_seed, '
                   'n]).standard_normal(4), so a re-run reproduces it; live', 0.0,
                   float(2 ** 32 - 1), integer=True),
-    ParameterSpec('publish_clock', True, 'publish the simulation time on /clock; live '
-                  '(turn off for all but one of several rigs side by side)', kind='bool'),
+    ParameterSpec('publish_clock', True, 'publish the simulation time on /clock; read-only '
+                  '(false: no /clock publisher exists; turn it off for all but one of several '
+                  'rigs side by side)', read_only=True, kind='bool'),
+    ParameterSpec('frame_prefix', '', 'prepended as is to the frame ids of every message '
+                  '(odom header and child, wrench headers): "rig2/" gives rig2/odom and '
+                  'rig2/plate; default: the node namespace without its leading slash plus "/" '
+                  '("" at the root); empty or ending in "/", no leading "/"; read-only',
+                  read_only=True, kind='string', validate=check_frame_prefix),
+    ParameterSpec('pose_covariance', 1.0e-9, 'variance on each diagonal entry of odom\'s pose '
+                  'covariance [m^2 for x, y, z; rad^2 for the rotations, whose true value is '
+                  'exactly 0: the plate does not rotate]; off-diagonal 0; live', 0.0, 1.0e6,
+                  low_inclusive=False),
+    ParameterSpec('twist_covariance', 1.0e-9, 'variance on each diagonal entry of odom\'s '
+                  'twist covariance [m^2/s^2 for the linear, rad^2/s^2 for the angular '
+                  'velocity, whose true value is exactly 0]; off-diagonal 0; live', 0.0, 1.0e6,
+                  low_inclusive=False),
     *_constant_specs(),
 )})
 

@@ -14,6 +14,8 @@ def test_ament_index_marker_and_package_share(colcon_install):
     assert (colcon_install / 'share' / 'flapping_ros' / 'package.xml').is_file()
     assert (colcon_install / 'share' / 'flapping_ros' / 'config' / 'aero_constants.yaml').is_file()
     assert (colcon_install / 'share' / 'flapping_ros' / 'config' / 'fastdds_localhost.xml').is_file()
+    for name in ('rig.launch.py', 'rig.launch.xml'):   # where `ros2 launch flapping_ros` looks
+        assert (colcon_install / 'share' / 'flapping_ros' / 'launch' / name).is_file(), name
 
 
 def test_executables_installed_where_ros2_run_looks(colcon_install):

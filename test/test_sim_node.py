@@ -75,6 +75,8 @@ class RigProbe:
 
     def _on_odom(self, m):
         p, v = m.pose.pose.position, m.twist.twist.linear
+        self.covariance = (ns_of(m.header.stamp), list(m.pose.covariance),
+                           list(m.twist.covariance))
         self.odom.append((time.time(), ns_of(m.header.stamp), p.x, p.z, v.x, v.z,
                           m.header.frame_id, m.child_frame_id))
 
@@ -598,3 +600,51 @@ def test_installed_sim_executable_from_a_colcon_build(colcon_install, launch, ro
     assert bad.output.strip().startswith('sim: error: bad start-up parameter: re_f'), bad.output
     rig.signal(signal.SIGTERM)
     assert rig.wait(10) == 0 and 'Traceback' not in rig.output
+
+
+def _clock_publishers(p):
+    return sorted((i.node_namespace, i.node_name)
+                  for i in p.node.get_publishers_info_by_topic('/clock'))
+
+
+def test_frames_covariance_and_clock_of_rigs_side_by_side(launch, probe):
+    root, rig2 = probe(), probe('/rig2')
+    first = start_rig(launch, 'publish_rate_hz:=100.0')
+    root.wait_ready()
+    second = start_rig(launch, 'publish_rate_hz:=100.0', 'publish_clock:=false',
+                       'pose_covariance:=4e-06', 'twist_covariance:=2.5e-05',
+                       namespace='/rig2')
+    rig2.wait_ready()
+    # Frames: prefixed by the namespace under /rig2, unchanged at the root.
+    assert {(r[6], r[7]) for r in list(rig2.odom)} == {('rig2/odom', 'rig2/plate')}
+    assert {r[2] for rows in rig2.wrench.values() for r in rows} == {'rig2/plate'}
+    assert {(r[6], r[7]) for r in list(root.odom)} == {('odom', 'plate')}
+    assert {r[2] for rows in root.wrench.values() for r in rows} == {'plate'}
+    assert rig2.get('frame_prefix') == ['rig2/'] and root.get('frame_prefix') == ['']
+    assert rig2.parameters[0][2]['frame_prefix'] == 'rig2/'
+    # Covariance: the parameters on the diagonals, 0 elsewhere (defaults 1e-9 at the root).
+    for p, pose, twist in ((rig2, 4e-6, 2.5e-5), (root, 1e-9, 1e-9)):
+        _, pose_cov, twist_cov = p.covariance
+        assert np.array_equal(np.array(pose_cov).reshape(6, 6), np.eye(6) * pose)
+        assert np.array_equal(np.array(twist_cov).reshape(6, 6), np.eye(6) * twist)
+    # Live covariance; read-only frame_prefix and publish_clock; a variance of 0 refused.
+    assert rig2.set(pose_covariance=1e-4)[0].successful
+    rig2.wait_until(lambda: rig2.covariance[1][0] == 1e-4, 10, 'the new pose covariance')
+    assert np.array_equal(np.array(rig2.covariance[1]).reshape(6, 6), np.eye(6) * 1e-4)
+    for name, value in (('frame_prefix', 'x/'), ('publish_clock', True),
+                        ('pose_covariance', 0.0), ('twist_covariance', -1.0)):
+        result = rig2.set(**{name: value})[0]
+        assert not result.successful and result.reason, (name, result)
+    # /clock: the /rig2 rig (publish_clock false) has no /clock publisher at all.
+    root.wait_until(lambda: ('/rig2', 'flapping_sim') in {
+        (i.node_namespace, i.node_name)
+        for i in root.node.get_publishers_info_by_topic('/rig2/odom')}, 10, '/rig2 discovered')
+    assert _clock_publishers(root) == [('/', 'flapping_sim')]
+    # A third rig that publishes /clock too: it warns at start naming the first, and the
+    # first warns about it (its graph check).
+    third = start_rig(launch, 'publish_rate_hz:=100.0', namespace='/rig3')
+    third.wait_for(r'/clock already has another publisher \(node /flapping_sim\)', timeout=20)
+    first.wait_for(r'/clock already has another publisher \(node /rig3/flapping_sim\)',
+                   timeout=20)
+    assert 'another publisher' not in second.output     # it does not publish /clock
+    assert first.proc.poll() is None and second.proc.poll() is None

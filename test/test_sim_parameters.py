@@ -11,6 +11,7 @@ import pytest
 
 from flapping_ros.constants import CONSTANT_SPECS, PAPER
 from flapping_ros.errors import FlappingInputError
+from flapping_ros.frames import default_frame_prefix
 from flapping_ros.integrate import PAPER_INITIAL_SPEED, reference_run
 from flapping_ros.live_rig import LiveRig
 from flapping_ros.realtime import RealTimeSchedule
@@ -35,6 +36,20 @@ def test_defaults_are_the_papers_and_the_rig_dimensions():
         assert spec.description
 
 
+@pytest.mark.parametrize('namespace, prefix', [
+    ('/', ''), ('', ''), ('/rig2', 'rig2/'), ('/a/b', 'a/b/'), ('/rig2/', 'rig2/')])
+def test_frame_prefix_follows_the_namespace(namespace, prefix):
+    assert default_frame_prefix(namespace) == prefix
+    assert SimSettings({'frame_prefix': prefix})['frame_prefix'] == prefix
+
+
+def test_covariances_and_frame_prefix_defaults():
+    s = SimSettings()
+    assert (s['pose_covariance'], s['twist_covariance'], s['frame_prefix']) == (1e-9, 1e-9, '')
+    assert SimSettings().replace(pose_covariance=1e-300)['pose_covariance'] == 1e-300
+    assert SIM_PARAMETERS['frame_prefix'].read_only and SIM_PARAMETERS['publish_clock'].read_only
+
+
 @pytest.mark.parametrize('name, value, words', [
     ('re_f', math.nan, 'finite'), ('re_f', math.inf, 'finite'), ('re_f', -math.inf, 'finite'),
     ('re_f', -1.0, 'out of range'), ('re_f', 0.0, 'out of range'), ('re_f', 2e7, 'out of range'),
@@ -46,6 +61,11 @@ def test_defaults_are_the_papers_and_the_rig_dimensions():
     ('dt', 0.003, 'does not divide a quarter stroke'), ('dt', 1 / 30, 'quarter stroke'),
     ('mass', 1e-3, 'too large'),            # RK4 step unstable for so light a plate
     ('re_f_typo', 1.0, 'unknown parameter'),
+    ('pose_covariance', 0.0, 'must be > 0'), ('twist_covariance', -1e-9, 'must be > 0'),
+    ('pose_covariance', math.nan, 'finite'), ('twist_covariance', 2e6, 'out of range'),
+    ('frame_prefix', '/rig2/', 'must not start with "/"'), ('frame_prefix', 'rig2', 'end with'),
+    ('frame_prefix', 'a//', '"//"'), ('frame_prefix', 'my rig/', 'whitespace'),
+    ('frame_prefix', 3.0, 'must be a string'),
 ])
 def test_bad_values_raise_one_clear_line(name, value, words):
     with pytest.raises(FlappingInputError) as info:
