@@ -10,8 +10,10 @@ Arguments (``ros2 launch flapping_ros rig.launch.py -s`` lists them):
   (the default) the file's value holds.
 * ``record``: ``true`` also starts ``record`` in the same namespace; ``bag`` is its output
   directory (empty: ``record``'s own default, ``flapping_YYYY_MM_DD-HH_MM_SS``).
-* ``use_sim_time``: passed to every node started (default ``true``: the rig stamps everything
-  with the simulation time it publishes on ``/clock``).
+* ``use_sim_time``: passed to every node started (default ``false``). Neither node needs it:
+  the rig stamps everything with the simulation time it computes, the recorder logs wall time.
+  ``true`` makes rclpy subscribe each node to the 1 kHz ``/clock`` (measured: the rig then uses
+  more than twice the CPU); set ``use_sim_time`` true in the consumers (RViz, ...).
 
 The nodes are built by an OpaqueFunction because an override left empty must not be passed
 at all (an empty ``re_f`` would be refused by the rig); the recorder is conditional on
@@ -47,7 +49,7 @@ def _arguments():
         DeclareLaunchArgument('bag', default_value='',
                               description="recorder output directory (empty: record's default "
                               'flapping_YYYY_MM_DD-HH_MM_SS)'),
-        DeclareLaunchArgument('use_sim_time', default_value='true', choices=['true', 'false'],
+        DeclareLaunchArgument('use_sim_time', default_value='false', choices=['true', 'false'],
                               description='use_sim_time of every node started'),
     ]
 

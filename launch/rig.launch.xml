@@ -11,7 +11,7 @@
   <arg name="mass" default="" description="mass of the rig; empty: the parameter file's value"/>
   <arg name="record" default="false" description="also start the recorder in the same namespace (true/false)"/>
   <arg name="bag" default="" description="recorder output directory (empty: record's default)"/>
-  <arg name="use_sim_time" default="true" description="use_sim_time of every node started (true/false)"/>
+  <arg name="use_sim_time" default="false" description="use_sim_time of every node started (true/false)"/>
   <include file="$(find-pkg-share flapping_ros)/launch/rig.launch.py">
     <arg name="namespace" value="$(var namespace)"/>
     <arg name="params_file" value="$(var params_file)"/>

@@ -33,7 +33,7 @@ def test_xml_declares_the_same_arguments_and_includes_the_python_file():
     declared, include = _xml_arguments()
     assert set(declared) == ARGUMENTS
     assert declared['params_file'] == '$(find-pkg-share flapping_ros)/config/sim.yaml'
-    assert (declared['record'], declared['use_sim_time']) == ('false', 'true')
+    assert (declared['record'], declared['use_sim_time']) == ('false', 'false')
     assert len(include) == 1
     assert include[0].get('file') == '$(find-pkg-share flapping_ros)/launch/rig.launch.py'
     assert {a.get('name'): a.get('value') for a in include[0].findall('arg')} == {
@@ -83,23 +83,23 @@ def test_python_file_declares_exactly_the_arguments(request, monkeypatch):
     sim, recorder = nodes
     assert (sim.node_package, sim.node_executable) == ('flapping_ros', 'sim')
     assert (recorder.node_package, recorder.node_executable) == ('flapping_ros', 'record')
-    # Defaults: the installed config/sim.yaml, no overrides, use_sim_time true, no recorder.
+    # Defaults: the installed config/sim.yaml, no overrides, use_sim_time false, no recorder.
     files, values = _parameters(context, sim)
     assert str(files) == str(request.getfixturevalue('colcon_install') / 'share'
                              / 'flapping_ros' / 'config' / 'sim.yaml')
-    assert values == {'use_sim_time': True}
+    assert values == {'use_sim_time': False}
     assert recorder.condition.evaluate(context) is False
 
 
 def test_python_file_passes_overrides_namespace_and_the_recorder(request, monkeypatch):
     description = _description(request, monkeypatch)
     context, (sim, recorder) = _nodes(description, namespace='rig2', re_f='1e4', mass='2',
-                                      record='true', bag='/tmp/x_bag', use_sim_time='false')
-    assert _parameters(context, sim)[1] == {'re_f': 1e4, 'mass': 2.0, 'use_sim_time': False}
+                                      record='true', bag='/tmp/x_bag', use_sim_time='true')
+    assert _parameters(context, sim)[1] == {'re_f': 1e4, 'mass': 2.0, 'use_sim_time': True}
     assert sim._Node__node_namespace == recorder._Node__node_namespace == 'rig2'
     assert recorder.condition.evaluate(context) is True
     assert recorder._Node__arguments == ['-o', '/tmp/x_bag']
-    assert list(_parameters(context, recorder)) == [{"use_sim_time": False}]
+    assert list(_parameters(context, recorder)) == [{'use_sim_time': True}]
     _, (_, default_bag) = _nodes(description, record='true')
     assert default_bag._Node__arguments == []          # record's own timestamped name
     with pytest.raises(RuntimeError, match='re_f'):
