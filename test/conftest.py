@@ -29,6 +29,22 @@ if _venv not in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
 _domains = itertools.count(random.Random(os.getpid()).randrange(100))
 
 
+def wait_until(predicate, timeout, what):
+    """Poll ``predicate`` every 10 ms until it is true; fail the test after ``timeout`` s."""
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            pytest.fail(f'timed out after {timeout} s waiting for {what}')
+        time.sleep(0.01)
+
+
+def with_process_tails(error, processes, lines=15):
+    """``error`` (an AssertionError) re-raised with the last output lines of ``processes``."""
+    tails = '\n'.join(f'--- {" ".join(p.cmd[:3])}:\n' + '\n'.join(p.lines[-lines:])
+                      for p in processes)
+    return AssertionError(f'{error}\n{tails}')
+
+
 def next_domain_id():
     """A ROS_DOMAIN_ID for one test, not used by any other test of this run."""
     return 1 + next(_domains) % 100

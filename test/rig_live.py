@@ -10,7 +10,7 @@ import os
 import signal
 import time
 
-from conftest import ManagedProcess, next_domain_id, venv_bin
+from conftest import ManagedProcess, next_domain_id, venv_bin, with_process_tails
 
 RTF = 20.0
 SCHEDULE = [(10.0, 0.0), (1e4, 15.0), (300.0, 75.0)]    # (re_f, from t' = sim seconds)
@@ -137,9 +137,7 @@ def _run(root):
         return {'root': root, 'full': root / 'full', 'killed': root / 'killed',
                 'kill_ns': kill_ns, 'recorder': recorder.output, 'sim': sim.output}
     except AssertionError as error:
-        tails = '\n'.join(f'--- {" ".join(p.cmd[:3])}:\n' + '\n'.join(p.lines[-15:])
-                          for p in started)
-        raise AssertionError(f'{error}\n{tails}') from None
+        raise with_process_tails(error, started) from None
     finally:
         driver.close()
         for process in started:

@@ -12,7 +12,7 @@ import subprocess
 
 import pytest
 import rig_live
-from conftest import ManagedProcess, next_domain_id, venv_bin
+from conftest import ManagedProcess, next_domain_id, venv_bin, with_process_tails
 
 from flapping_ros.return_map import terminal_state
 from flapping_ros.stability import tau_prime
@@ -62,9 +62,7 @@ def restarted_live(tmp_path_factory):
         assert recorder.wait(30) == 0, recorder.output
         return root / 'bag'
     except AssertionError as error:
-        tails = '\n'.join(f'--- {" ".join(p.cmd[:3])}:\n' + '\n'.join(p.lines[-15:])
-                          for p in started)
-        raise AssertionError(f'{error}\n{tails}') from None
+        raise with_process_tails(error, started) from None
     finally:
         driver.close()
         for process in started:

@@ -25,7 +25,7 @@ from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import SetBool, Trigger
 
-from conftest import REPO, venv_bin
+from conftest import REPO, venv_bin, wait_until
 
 from flapping_ros.integrate import reference_run
 from flapping_ros.return_map import terminal_state
@@ -97,11 +97,7 @@ class RigProbe:
 
     # --- waiting --------------------------------------------------------------------------
     def wait_until(self, predicate, timeout, what):
-        deadline = time.monotonic() + timeout
-        while not predicate():
-            if time.monotonic() > deadline:
-                pytest.fail(f'timed out after {timeout} s waiting for {what}')
-            time.sleep(0.01)
+        wait_until(predicate, timeout, what)
 
     def wait_sim_time(self, seconds, timeout=30.0):
         """Wait until an odom message stamped at or after ``seconds`` [sim s] arrived."""

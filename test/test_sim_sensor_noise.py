@@ -28,7 +28,7 @@ import numpy as np
 import pytest
 
 import paper_reference as ref
-from conftest import ManagedProcess, next_domain_id, venv_bin
+from conftest import ManagedProcess, next_domain_id, venv_bin, with_process_tails
 from rig_live import child_env
 
 from flapping_ros.errors import FlappingInputError
@@ -239,9 +239,7 @@ def _run(root):
                 'diagnostics': diagnostics, 'sim_output': {n: p.output for n, p in sims.items()},
                 'bags': {ns: _read_bag(root / ns[1:]) for ns in ('/a', '/b')}}
     except AssertionError as error:
-        tails = '\n'.join(f'--- {" ".join(p.cmd[:3])}:\n' + '\n'.join(p.lines[-15:])
-                          for p in started)
-        raise AssertionError(f'{error}\n{tails}') from None
+        raise with_process_tails(error, started) from None
     finally:
         follower.close()
         for process in started:

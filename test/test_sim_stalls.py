@@ -18,7 +18,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from conftest import venv_bin
+from conftest import venv_bin, wait_until
 
 SIM = venv_bin('flapping-ros')
 MS = 1_000_000
@@ -51,11 +51,7 @@ class StampProbe:
                                  {kv.key: kv.value for kv in status.values}))
 
     def wait_until(self, predicate, timeout, what):
-        deadline = time.monotonic() + timeout
-        while not predicate():
-            if time.monotonic() > deadline:
-                pytest.fail(f'timed out after {timeout} s waiting for {what}')
-            time.sleep(0.01)
+        wait_until(predicate, timeout, what)
 
     def wait_stamp(self, stamp_ns, timeout=20.0):
         self.wait_until(lambda: self.stamps and self.stamps[-1] >= stamp_ns, timeout,
