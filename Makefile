@@ -30,7 +30,7 @@ $(STAMP): requirements.txt requirements-dev.txt constraints.txt setup.py setup.c
 	touch $@
 
 demo: $(STAMP)
-	$(BIN)/python -m flapping_ros.demo --out out/demo
+	$(BIN)/python -m flapping_ros.ros.demo --out out/demo
 
 # The live rig for a short demo (ROS 2 node flapping_sim; watch it with ros2 topic echo /odom).
 SIM_SECONDS ?= 30
@@ -54,7 +54,7 @@ paper: $(STAMP)
 
 # Remove the Fast DDS shared-memory files in /dev/shm whose owner process is dead.
 shm-clean: $(STAMP)
-	$(BIN)/python -m flapping_ros.shm_cleanup
+	$(BIN)/python -m flapping_ros.ros.shm_cleanup
 
 clean:
 	rm -rf $(VENV) build install log out

@@ -31,11 +31,11 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'flapping-ros = flapping_ros.cli:main',
-            'sim = flapping_ros.sim_node:main',
-            'record = flapping_ros.record_node:main',
-            'replay = flapping_ros.replay_node:main',
-            'analyze = flapping_ros.analyze_command:main',
+            'flapping-ros = flapping_ros.cli.main:main',
+            'sim = flapping_ros.ros.sim_node:main',
+            'record = flapping_ros.ros.record_node:main',
+            'replay = flapping_ros.ros.replay_node:main',
+            'analyze = flapping_ros.cli.analyze:main',
         ],
     },
 )

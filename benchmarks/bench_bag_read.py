@@ -1,7 +1,8 @@
 """Reading an intact bag with flapping_ros's salvaging BagReader, against the mcap library.
 
 Writes a bag with BagWriter (5 topics, ``--messages`` messages of 300 random bytes, zstd
-chunks; or reads ``--bag``), then measures the CPU time, best of ``--repeat``: opening it (``BagReader(path)``:
+chunks; or reads ``--bag``), then measures the CPU time, best of ``--repeat``: opening it
+(``BagReader(path)``:
 summary, and since the salvaging reader, a decompress + CRC check of every chunk), reading every
 message (``messages()``), and as the baseline in the same process the mcap library's seeking
 reader reading every message (``make_reader(f).iter_messages()``). Prints the times and ratios.
@@ -18,7 +19,7 @@ from pathlib import Path
 
 
 def write_bag(path, count):
-    from flapping_ros.bag_format import BagWriter, TopicInfo
+    from flapping_ros.bag.format import BagWriter, TopicInfo
     writer = BagWriter(path)
     topics = [f'/t{i}' for i in range(5)]
     for name in topics:
@@ -47,10 +48,10 @@ def main():
     parser.add_argument('--bag', help='an existing bag instead of a generated one')
     parser.add_argument('--repeat', type=int, default=5)
     args = parser.parse_args()
-    import flapping_ros
     from mcap.reader import make_reader
 
-    from flapping_ros.bag_format import BagReader
+    import flapping_ros
+    from flapping_ros.bag.format import BagReader
     with tempfile.TemporaryDirectory() as scratch:
         path = Path(args.bag) if args.bag else write_bag(Path(scratch) / 'bench', args.messages)
         reader = BagReader(path)

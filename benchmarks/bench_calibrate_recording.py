@@ -2,7 +2,7 @@
 
 The bag is written first (not timed): odom, wrench/lift, wrench/drag at 1 kHz and
 rig/parameters, for M = A = 1, Re_f = 1000, a forward-speed ramp under the heave and the
-model's forces (flapping_ros.dynamics.aero_forces) at C_L^I = 4.5 plus 2 mN noise. Timed:
+model's forces (flapping_ros.model.dynamics.aero_forces) at C_L^I = 4.5 plus 2 mN noise. Timed:
 coefficients_from_bag (decode and convert 180 000 messages) and the fit of four constants;
 baseline in the same process: decoding alone (the reader and CDR decoder without our code).
 
@@ -15,11 +15,11 @@ import time
 
 import numpy as np
 
-from flapping_ros.bag_format import BagWriter, TopicInfo, message_definition, open_bag
-from flapping_ros.cdr_reader import compile_decoder
-from flapping_ros.constants import PAPER
-from flapping_ros.dynamics import aero_forces
-from flapping_ros.rig import RigDimensions
+from flapping_ros.bag.cdr import compile_decoder
+from flapping_ros.bag.format import BagWriter, TopicInfo, message_definition, open_bag
+from flapping_ros.model.constants import PAPER
+from flapping_ros.model.dynamics import aero_forces
+from flapping_ros.model.scaling import RigDimensions
 from flapping_ros.studies.calibration import CoefficientProblem, calibrate
 from flapping_ros.studies.recording_coefficients import coefficients_from_bag
 

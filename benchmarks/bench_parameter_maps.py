@@ -18,9 +18,9 @@ import time
 import numpy as np
 from scipy.optimize import brentq
 
-from flapping_ros.integrate import reference_run, run_until_settled
-from flapping_ros.parameter_maps import compute_parameter_maps
-from flapping_ros.progress import default_workers
+from flapping_ros.model.integrate import reference_run, run_until_settled
+from flapping_ros.studies.parameter_maps import compute_parameter_maps
+from flapping_ros.util.progress import default_workers
 
 
 def fitted_growth_rate(mass, amplitude, re_f, v0, t_end):

@@ -125,7 +125,7 @@ def main():
                 process.kill()
                 process.wait()
 
-    from flapping_ros.bag_format import BagReader
+    from flapping_ros.bag.format import BagReader
     reader = BagReader(bag)
     first, last, count = {}, {}, {}
     for message in reader.messages(list(FAST), in_log_time_order=False):
@@ -159,7 +159,7 @@ def main():
     from mcap.records import Schema
     from mcap_ros2.decoder import DecoderFactory
 
-    from flapping_ros.segment_analysis import analyze_bag
+    from flapping_ros.recording.segments import analyze_bag
     started = time.perf_counter()
     analysis = analyze_bag(bag)
     ours = time.perf_counter() - started
@@ -169,7 +169,7 @@ def main():
     started = time.perf_counter()
     decoded = sum(1 for m in reader.messages(['/odom']) if decode(m.data) is not None)
     baseline_decode = time.perf_counter() - started
-    from flapping_ros.analysis_figures import write_figures
+    from flapping_ros.recording.figures import write_figures
     started = time.perf_counter()
     write_figures(analysis, os.path.join(work, 'figures'))
     figures = time.perf_counter() - started

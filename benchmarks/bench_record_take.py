@@ -26,7 +26,7 @@ def main():
     from nav_msgs.msg import Odometry
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-    from flapping_ros.rcl_take import SerializedTaker
+    from flapping_ros.ros.rcl_take import SerializedTaker
 
     rclpy.init()
     node = rclpy.create_node('bench_take')

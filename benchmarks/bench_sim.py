@@ -37,8 +37,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
-from flapping_ros.live_rig import LiveRig
-from flapping_ros.sim_parameters import SimSettings
+from flapping_ros.rig.engine import LiveRig
+from flapping_ros.rig.settings import SimSettings
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 CONFIG = os.path.join(os.path.dirname(HERE), 'config', 'sim.yaml')

@@ -9,15 +9,16 @@ is compared with solve_ivp's (LSODA, rtol 1e-10) cost per stroke in the same pro
 """
 import time
 
-from flapping_ros.integrate import FixedStepStepper, reference_run, rk4_step
-from flapping_ros.return_map import flight_branches
+from flapping_ros.model.integrate import FixedStepStepper, reference_run, rk4_step
+from flapping_ros.model.return_map import flight_branches
 
 
 def main():
     case = (1.0, 1.0, 1e4)
     flight = [b for b in flight_branches(*case) if b.stable][0].speed_at_stroke_start
     strokes = 10
-    print(f"{'start':>10} {'dt':>8} {'|v err|':>10} {'rel err':>9} {'us/step':>8} {'RT factor @1Hz':>15}")
+    print(f"{'start':>10} {'dt':>8} {'|v err|':>10} {'rel err':>9} {'us/step':>8} "
+          f"{'RT factor @1Hz':>15}")
     for label, v0 in (('take-off', 0.01), ('flight', flight)):
         exact = reference_run(*case, float(strokes), v0=v0, method='DOP853', rtol=1e-12,
                               atol=1e-15).y[1, -1]

@@ -18,14 +18,14 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from flapping_ros.constants import PAPER
-from flapping_ros.dynamics import equations_of_motion
-from flapping_ros.integrate import run_until_settled
-from flapping_ros.return_map import terminal_states_batch
+from flapping_ros.model.constants import PAPER
+from flapping_ros.model.dynamics import equations_of_motion
+from flapping_ros.model.integrate import run_until_settled
+from flapping_ros.model.return_map import terminal_states_batch
 
 
 def ivp_fixed_point_strouhal(mass, amplitude, re_f, near):
-    """St from the fixed point of P evaluated with solve_ivp at rtol 1e-12 (bracket near ``near``)."""
+    """St from the fixed point of P by solve_ivp, rtol 1e-12 (bracket near ``near``)."""
     def half(v):
         sol = solve_ivp(equations_of_motion, (0.0, 0.5), [0.0, v], method='DOP853', rtol=1e-12,
                         atol=1e-14, args=(mass, amplitude, re_f, PAPER))
@@ -85,7 +85,7 @@ def main(argv=None):
 
 def _start_speed(case, fast, i):
     """v_x'(0) on the fast solver's periodic orbit (to bracket the reference fixed point)."""
-    from flapping_ros.return_map import flight_branches
+    from flapping_ros.model.return_map import flight_branches
 
     stable = [b for b in flight_branches(*case) if b.stable]
     return stable[-1].speed_at_stroke_start

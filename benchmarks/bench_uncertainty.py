@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-from flapping_ros.constants import PAPER
+from flapping_ros.model.constants import PAPER
 from flapping_ros.studies.engine import Engine
 from flapping_ros.studies.global_sensitivity import ConstantsModel, default_ranges, sobol_indices
 from flapping_ros.studies.uncertainty import ConstantsDistribution, propagate

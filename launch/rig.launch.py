@@ -22,11 +22,12 @@ at all (an empty ``re_f`` would be refused by the rig); the recorder is conditio
 import os
 
 from ament_index_python.packages import get_package_share_directory
-from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+
+from launch import LaunchDescription
 
 PACKAGE = 'flapping_ros'
 #: The rig parameters a launch argument may override (empty: keep the parameter file's).

@@ -147,7 +147,7 @@ def ros_env(ros_domain):
 
 @pytest.fixture
 def launch(ros_env):
-    """``launch(cmd, env=None, cwd=None) -> ManagedProcess``; every process is killed at teardown."""
+    """``launch(cmd, env=None, cwd=None) -> ManagedProcess``; each is killed at teardown."""
     started = []
 
     def _launch(cmd, env=None, cwd=None):
@@ -196,7 +196,8 @@ def installed_env(prefix, base_env):
     env = dict(base_env)
     env['AMENT_PREFIX_PATH'] = os.pathsep.join(
         p for p in (str(prefix), base_env.get('AMENT_PREFIX_PATH')) if p)
-    site = prefix / 'lib' / f'python{sys.version_info.major}.{sys.version_info.minor}' / 'site-packages'
+    version = f'python{sys.version_info.major}.{sys.version_info.minor}'
+    site = prefix / 'lib' / version / 'site-packages'
     env['PYTHONPATH'] = os.pathsep.join(p for p in (str(site), base_env.get('PYTHONPATH')) if p)
     env['PATH'] = os.pathsep.join((os.path.dirname(sys.executable), base_env.get('PATH', '')))
     return env

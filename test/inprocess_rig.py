@@ -1,11 +1,11 @@
 """Recordings of the rig's physics built in this process, fast, for the analysis tests.
 
-:class:`InProcessRig` drives the ROS-free :class:`flapping_ros.live_rig.LiveRig` the way
+:class:`InProcessRig` drives the ROS-free :class:`flapping_ros.rig.engine.LiveRig` the way
 ``sim_node`` does (parameter changes through ``request``, resets at the next stroke start, an
 event on rig/parameters for everything that takes effect, samples on a publish grid of
 1/publish_rate_hz of simulation time, skipped stamps counted in diagnostics as ``missing_stamps``)
 and writes what the rig would publish as real ROS messages (rclpy.serialization) into a bag with
-:class:`flapping_ros.bag_format.BagWriter`, with log times from a model wall clock.
+:class:`flapping_ros.bag.format.BagWriter`, with log times from a model wall clock.
 
 It also keeps the truth the analysis never sees: every stretch of constant physics with the
 rig's own v_x' at its first stroke start (the initial condition of the return map), the stamps
@@ -13,9 +13,9 @@ really skipped, and what was published.
 """
 import dataclasses
 
-from flapping_ros.bag_format import BagWriter, TopicInfo, message_definition
-from flapping_ros.live_rig import LiveRig
-from flapping_ros.sim_parameters import SimSettings
+from flapping_ros.bag.format import BagWriter, TopicInfo, message_definition
+from flapping_ros.rig.engine import LiveRig
+from flapping_ros.rig.settings import SimSettings
 
 EPOCH_NS = 1_700_000_000_000_000_000
 QOS = {'history': 'unknown', 'depth': 0, 'reliability': 'reliable', 'durability': 'volatile',
@@ -85,8 +85,8 @@ class InProcessRig:
         self.writer.write(f'{self.namespace}/{suffix}', serialize_message(message), log, log)
 
     def _publish_parameters(self, stamp_ns):
-        from rclpy.parameter import Parameter
         from rcl_interfaces.msg import ParameterEvent
+        from rclpy.parameter import Parameter
         event = ParameterEvent(node=self.node)
         _set_stamp(event.stamp, stamp_ns)
         event.new_parameters = [Parameter(name, value=value).to_parameter_msg()

@@ -1,7 +1,7 @@
 """Weighted nonlinear least squares for a chosen subset of the nine constants (issue 10).
 
 The model is fitted with :func:`scipy.optimize.least_squares` (trust-region reflective, within
-each constant's valid range of :mod:`flapping_ros.constants`); the other constants stay at
+each constant's valid range of :mod:`flapping_ros.model.constants`); the other constants stay at
 their given (prior) values.
 
 Uncertainty, from the Jacobian J of the weighted residuals at the estimate (central
@@ -29,9 +29,9 @@ import math
 import numpy as np
 from scipy.optimize import least_squares
 
-from ..coefficients import drag_coefficient, lift_coefficient
-from ..constants import CONSTANT_SPECS, PAPER, AeroConstants
-from ..errors import FlappingInputError
+from flapping_ros.model.coefficients import drag_coefficient, lift_coefficient
+from flapping_ros.model.constants import CONSTANT_SPECS, PAPER, AeroConstants
+from flapping_ros.util.errors import FlappingInputError
 
 #: A direction whose relative standard error exceeds this (100 %) is not identifiable.
 FLAT_RELATIVE_SE = 1.0
@@ -102,7 +102,7 @@ class CoefficientProblem:
 class FlightProblem:
     """Residuals of the terminal-state solver's U' or St against free-flight measurements.
 
-    The model is :func:`flapping_ros.return_map.terminal_states_batch` (from v_x'(0) = 0.01).
+    The model is :func:`flapping_ros.model.return_map.terminal_states_batch` (from v_x'(0) = 0.01).
     Its RK4 step count is fixed per row (from the prior constants, times 1.5 above the
     200-step floor, rounded up to 200 2^k) so that the model is a smooth function of the
     constants for the Jacobian.
@@ -112,7 +112,7 @@ class FlightProblem:
     quantities = ('value',)
 
     def __init__(self, data, prior=PAPER):
-        from ..return_map import SPEED_RANGE, steps_needed
+        from flapping_ros.model.return_map import SPEED_RANGE, steps_needed
 
         self.data = data
         steps = np.array([steps_needed(SPEED_RANGE[1] * a, m, a, r, prior) for m, a, r in
@@ -132,7 +132,7 @@ class FlightProblem:
 
     def model(self, c, rows=None):
         """The model's U' or St (whichever the data give) at each row."""
-        from ..return_map import terminal_states_batch
+        from flapping_ros.model.return_map import terminal_states_batch
 
         d = self.data
         rows = np.arange(len(d)) if rows is None else np.asarray(rows)
@@ -282,7 +282,7 @@ def calibrate(problem, prior=PAPER, free=('c_l_i',), bootstrap=0, seed=0, jacobi
     prior : AeroConstants
         Start of the fit and the value of every constant that is not free.
     free : sequence of str
-        Constants to fit (names as in :data:`flapping_ros.constants.CONSTANT_SPECS`).
+        Constants to fit (names as in :data:`flapping_ros.model.constants.CONSTANT_SPECS`).
     bootstrap : int
         Number of bootstrap refits (0: none).
     seed : int

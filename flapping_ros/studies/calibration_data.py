@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from ..errors import FlappingInputError
+from flapping_ros.util.errors import FlappingInputError
 
 COEFFICIENT_COLUMNS = ('alpha_deg', 're', 'c_l', 'c_d')
 COEFFICIENT_OPTIONAL = ('sigma_c_l', 'sigma_c_d')

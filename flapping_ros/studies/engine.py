@@ -13,8 +13,8 @@ the scheduler's small HTTP endpoint for health and metrics, which Dask always st
 import logging
 import re
 
-from ..errors import FlappingInputError
-from ..progress import Progress
+from flapping_ros.util.errors import FlappingInputError
+from flapping_ros.util.progress import Progress
 
 #: The scheduler always serves a small HTTP endpoint (health, metrics) even with the dashboard
 #: off; by default on port 8787. Pin it to loopback on a free port (no clash, no warning).

@@ -10,7 +10,7 @@ import tempfile
 
 import numpy as np
 
-from ..constants import CONSTANT_SYMBOLS
+from flapping_ros.model.constants import CONSTANT_SYMBOLS
 
 OUTPUT_LABELS = {'st_star': r'$St^*$', 'tau_star': r"$\tau'^*$", 're_f_star': r'$Re_f^*$',
                  'fold_re_f': r'fold $Re_f$'}

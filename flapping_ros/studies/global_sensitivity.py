@@ -1,6 +1,7 @@
 """Sobol indices (first order and total) of the model's outputs over ranges of the constants.
 
-Extends the paper's local +-10 % scores (Fig. 5, :mod:`flapping_ros.sensitivity`) to a global
+Extends the paper's local +-10 % scores (Fig. 5, :mod:`flapping_ros.studies.sensitivity`) to a
+global
 variance decomposition with SALib: Saltelli / Sobol' sampling (``SALib.sample.sobol``,
 scrambled, seeded) of N (D + 2) points for D varied constants, and the Jansen / Saltelli
 estimators of ``SALib.analyze.sobol`` (without second-order terms), with bootstrap 95 %
@@ -16,9 +17,9 @@ import math
 
 import numpy as np
 
-from ..constants import CONSTANT_SPECS, PAPER, check_constant, load_yaml_mapping
-from ..errors import FlappingInputError
-from .engine import chunked
+from flapping_ros.model.constants import CONSTANT_SPECS, PAPER, check_constant, load_yaml_mapping
+from flapping_ros.studies.engine import chunked
+from flapping_ros.util.errors import FlappingInputError
 
 MODEL_OUTPUTS = ('st_star', 'tau_star', 're_f_star', 'fold_re_f')
 #: Default half-width of the ranges, relative (+-5 %: +-10 % on all nine reaches
@@ -70,9 +71,9 @@ class ConstantsModel:
     outputs: tuple = MODEL_OUTPUTS
 
     def __call__(self, rows):
-        from ..bifurcation import find_fold
-        from ..return_map import terminal_states_batch
-        from ..stability import critical_re_f, tau_prime
+        from flapping_ros.model.return_map import terminal_states_batch
+        from flapping_ros.model.stability import critical_re_f, tau_prime
+        from flapping_ros.studies.bifurcation import find_fold
 
         out = {k: np.empty(len(rows)) for k in self.outputs}
         for i, row in enumerate(rows):

@@ -5,10 +5,10 @@ YAML file) is sampled with ``numpy.random.default_rng(seed)`` in the calling pro
 sample is run through the model's fast solvers (read-only use):
 
 * St(Re_f) and Re_U(Re_f) of the terminal state from v_x'(0) = 0.01
-  (:func:`flapping_ros.return_map.terminal_states_batch`) on a grid of Re_f;
-* tau'(Re_f) of the stationary state (:func:`flapping_ros.stability.tau_prime`, Floquet);
-* Re_f* (:func:`flapping_ros.stability.critical_re_f`, exact);
-* the lowest fold Re_f (:func:`flapping_ros.bifurcation.find_fold`; nan if there is none).
+  (:func:`flapping_ros.model.return_map.terminal_states_batch`) on a grid of Re_f;
+* tau'(Re_f) of the stationary state (:func:`flapping_ros.model.stability.tau_prime`, Floquet);
+* Re_f* (:func:`flapping_ros.model.stability.critical_re_f`, exact);
+* the lowest fold Re_f (:func:`flapping_ros.studies.bifurcation.find_fold`; nan if there is none).
 
 Bands are the 2.5, 16, 50, 84 and 97.5 % sample quantiles (median, 68 % and 95 % central
 intervals), taken as order statistics (numpy ``method='inverted_cdf'``) so that St = inf of
@@ -21,9 +21,14 @@ import math
 
 import numpy as np
 
-from ..constants import CONSTANT_SPECS, AeroConstants, check_constant, load_yaml_mapping
-from ..errors import FlappingInputError
-from .engine import chunked
+from flapping_ros.model.constants import (
+    CONSTANT_SPECS,
+    AeroConstants,
+    check_constant,
+    load_yaml_mapping,
+)
+from flapping_ros.studies.engine import chunked
+from flapping_ros.util.errors import FlappingInputError
 
 QUANTILES = (0.025, 0.16, 0.5, 0.84, 0.975)
 QUANTILE_NAMES = ('q02_5', 'q16', 'q50', 'q84', 'q97_5')
@@ -80,7 +85,7 @@ class ConstantsDistribution:
             out[bad] = self._draw(int(bad.sum()), rng)
         raise FlappingInputError(
             f'{self.source or "distribution"}: most samples fall outside the constants\' valid '
-            'ranges (see flapping_ros.constants); narrow the distribution')
+            'ranges (see flapping_ros.model.constants); narrow the distribution')
 
     def valid(self, samples):
         ok = np.ones(samples.shape[0], dtype=bool)
@@ -174,9 +179,9 @@ def evaluate_sample(c, mass, amplitude, re_f, fold=True, flight=True):
     """Every output for constants ``c``: dict of St, Re_U, tau' (arrays over ``re_f``),
     Re_f* and the fold's Re_f (floats). ``flight=False`` leaves St and Re_U as nan and
     ``fold=False`` the fold (for studies of the stationary state only)."""
-    from ..bifurcation import find_fold
-    from ..return_map import terminal_states_batch
-    from ..stability import critical_re_f, tau_prime
+    from flapping_ros.model.return_map import terminal_states_batch
+    from flapping_ros.model.stability import critical_re_f, tau_prime
+    from flapping_ros.studies.bifurcation import find_fold
 
     re_f = np.asarray(re_f, dtype=float)
     out = {'strouhal': np.full(re_f.shape, math.nan), 're_u': np.full(re_f.shape, math.nan)}
@@ -298,7 +303,7 @@ def propagate(distribution, mass, amplitude, re_f, samples=1000, seed=0, fold=Tr
     -------
     UncertaintyResult
     """
-    from ..rig import check_inputs
+    from flapping_ros.model.inputs import check_inputs
 
     mass, amplitude, _ = check_inputs(mass, amplitude, 1.0)
     re_f = np.atleast_1d(np.asarray(re_f, dtype=float))

@@ -1,0 +1,141 @@
+"""Stability of the stationary state v_x' = 0 (paper section 5).
+
+Exact: the half-stroke Floquet multiplier of the linearised eq. 2.3,
+    lambda_0 = exp( integral_0^{1/2} k(t') dt' ),   tau' = 1 / (2 ln lambda_0),
+with k(t') from :func:`flapping_ros.model.dynamics.stationary_growth_rate`. Because the low-Re
+drag term becomes linear, |v| C_D^{pi/2,LR}/Re = C_D^{pi/2,LR} A/Re_f, and mean |v_y'| over a
+stroke is exactly 4A, the integral has the closed form
+
+    1/tau' = (2A/M) [ 2 C_L^{pi/4} - f~'(pi/2) C_L^I - C_D^{pi/2,HR} - C_D^{pi/2,LR}/(4 Re_f) ].
+
+Eq. 5.3 of the paper is this without the term f~'(pi/2) C_L^I: the slope of the stall blend at
+alpha = 90 deg, ~1e-12 for the paper's alpha_S = 15 deg, delta_S = 5 deg, so there eq. 5.3 (and
+eq. 5.2, Re_f* = C_D^{pi/2,LR} / (4 (2 C_L^{pi/4} - C_D^{pi/2,HR})) = 25) is exact for the
+linearised dynamics, not only in the "steady v_y = 4af" approximation it was derived with.
+It becomes an approximation when the stall is broad enough to reach 90 deg (large
+delta_S or alpha_S), and tau' always describes only the early, linear growth or decay.
+"""
+import math
+
+import numpy as np
+
+from flapping_ros.model.bracketing import solve_bracketed
+from flapping_ros.model.coefficients import stall_blend_slope_at_normal
+from flapping_ros.model.constants import PAPER
+from flapping_ros.model.dynamics import stationary_growth_rate
+from flapping_ros.model.inputs import check_inputs
+
+# Gauss-Legendre nodes for each quarter stroke (|v_y| has a kink at t' = 1/4).
+_NODES, _WEIGHTS = np.polynomial.legendre.leggauss(64)
+
+
+def stationary_log_multiplier(mass, amplitude, re_f, c=PAPER):
+    """ln lambda_0 = integral over a half stroke of the linearised rate k(t'), by quadrature.
+
+    Vectorised over mass, amplitude, re_f. Independent of the closed form below.
+    """
+    total = 0.0
+    for start in (0.0, 0.25):
+        t = start + 0.125 * (_NODES + 1.0)
+        shape = np.broadcast(np.asarray(mass), np.asarray(amplitude), np.asarray(re_f)).shape
+        tt = t.reshape((-1,) + (1,) * len(shape))
+        k = stationary_growth_rate(tt, np.asarray(mass, dtype=float),
+                                   np.asarray(amplitude, dtype=float),
+                                   np.asarray(re_f, dtype=float), c)
+        total = total + 0.125 * np.tensordot(_WEIGHTS, k, axes=(0, 0))
+    return total
+
+
+#: Largest ln(lambda_0) whose exponential is a finite float.
+_LOG_FLOAT_MAX = math.log(np.finfo(float).max)
+
+
+def stationary_multiplier(mass, amplitude, re_f, c=PAPER):
+    """Half-stroke Floquet multiplier lambda_0 of v_x' = 0 (< 1: stationary state stable).
+
+    ``inf`` (without an overflow warning) when ln lambda_0 > 709.78, i.e. the multiplier
+    exceeds the largest float; :func:`stationary_log_multiplier` gives its logarithm.
+    """
+    log_mult = float(stationary_log_multiplier(*check_inputs(mass, amplitude, re_f), c))
+    return math.inf if log_mult > _LOG_FLOAT_MAX else math.exp(log_mult)
+
+
+def tau_prime(mass, amplitude, re_f, c=PAPER):
+    """Exact growth (> 0) or decay (< 0) time of the stationary state tau' [periods].
+
+    From the Floquet multiplier; vectorised. inf exactly at the critical Re_f.
+    """
+    log_mult = np.asarray(stationary_log_multiplier(mass, amplitude, re_f, c), dtype=float)
+    with np.errstate(divide='ignore'):
+        result = np.where(log_mult == 0.0, np.inf, 0.5 / np.where(log_mult == 0, 1, log_mult))
+    return result if result.ndim else float(result)
+
+
+def exact_lift_slope_term(c=PAPER):
+    """-C_L'(pi/2) = 2 C_L^{pi/4} - f~'(pi/2) C_L^I: the exact destabilising lift slope."""
+    return 2.0 * c.c_l_pi4 - stall_blend_slope_at_normal(c) * c.c_l_i
+
+
+def critical_re_f(c=PAPER):
+    """Exact Re_f* where tau' changes sign (independent of M and A); inf if never unstable."""
+    excess = exact_lift_slope_term(c) - c.c_d_pi2_hr
+    return c.c_d_pi2_lr / (4.0 * excess) if excess > 0 else math.inf
+
+
+def tau_prime_eq_5_3(mass, amplitude, re_f, c=PAPER):
+    """The paper's closed form eq. 5.3.
+
+    1/tau' = 2A/M [2C_L^{pi/4} - C_D^{pi/2,HR} - C_D^{pi/2,LR}/(4Re_f)].
+    """
+    rate = 2.0 * np.asarray(amplitude, dtype=float) / mass * (
+        2.0 * c.c_l_pi4 - c.c_d_pi2_hr - c.c_d_pi2_lr / (4.0 * np.asarray(re_f, dtype=float)))
+    return _inverse(rate)
+
+
+def _inverse(rate):
+    """1/rate with 1/0 = inf (the critical point), scalars returned as floats."""
+    rate = np.asarray(rate, dtype=float)
+    with np.errstate(divide='ignore'):
+        result = np.where(rate == 0.0, np.inf, 1.0 / np.where(rate == 0.0, 1.0, rate))
+    return result if result.ndim else float(result)
+
+
+def tau_prime_star_eq_5_3(mass, amplitude, c=PAPER):
+    """High-Re_f limit of eq. 5.3: tau'* = M / (2A (2 C_L^{pi/4} - C_D^{pi/2,HR})) (= 2.5 M/A)."""
+    return _inverse(2.0 * np.asarray(amplitude, dtype=float) / mass
+                    * (2.0 * c.c_l_pi4 - c.c_d_pi2_hr))
+
+
+def critical_re_f_eq_5_2(c=PAPER):
+    """The paper's eq. 5.2: Re_f* = C_D^{pi/2,LR} / (4 (2 C_L^{pi/4} - C_D^{pi/2,HR})) (= 25)."""
+    excess = 2.0 * c.c_l_pi4 - c.c_d_pi2_hr
+    return c.c_d_pi2_lr / (4.0 * excess) if excess > 0 else math.inf
+
+
+#: Re_f searched for the sign change of tau'.
+CRITICAL_SEARCH = (1.0e-3, 1.0e9)
+
+
+def floquet_critical_re_f(mass, amplitude, c=PAPER, bounds=CRITICAL_SEARCH):
+    """Re_f* [-] where the exact Floquet tau'(M, A, Re_f) changes sign, for each (M, A).
+
+    Root of ln lambda_0(Re_f) (:func:`flapping_ros.model.stability.stationary_log_multiplier`,
+    increasing in Re_f) solved in log Re_f to ~1e-13; vectorised and broadcast over mass and
+    amplitude. inf where the stationary state stays stable up to ``bounds[1]``, 0 where it is
+    unstable already at ``bounds[0]``. An independent check of eq. 5.2 and of
+    :func:`flapping_ros.model.stability.critical_re_f`.
+    """
+    mass, amplitude = np.broadcast_arrays(np.asarray(mass, dtype=float),
+                                          np.asarray(amplitude, dtype=float))
+    shape = mass.shape
+    m, a = mass.ravel(), amplitude.ravel()
+
+    def log_multiplier(x, idx):
+        return stationary_log_multiplier(m[idx], a[idx], np.exp(x), c)
+
+    lo = np.full(m.size, math.log(bounds[0]))
+    hi = np.full(m.size, math.log(bounds[1]))
+    f_lo, f_hi = log_multiplier(lo, np.arange(m.size)), log_multiplier(hi, np.arange(m.size))
+    root = np.exp(solve_bracketed(log_multiplier, lo, hi, f_lo, f_hi, xtol=1e-14))
+    root = np.where(f_hi < 0, np.inf, np.where(f_lo > 0, 0.0, root))
+    return root.reshape(shape) if shape else float(root[0])

@@ -1,0 +1,2 @@
+"""The paper's results: data, figures and the pipeline behind ``flapping-ros paper`` (no ROS).
+"""
