@@ -211,7 +211,7 @@ def bad_inputs(tmp_path_factory, synthetic_bag):
 
 @pytest.mark.parametrize('case', CASES)
 def test_bad_input_is_one_line_error(case, bad_inputs, capsys):
-    from flapping_ros.cli.main import analyze as analyze_command
+    from flapping_ros.cli import analyze as analyze_command
 
     path, words = bad_inputs[case]
     for run in (lambda: cli.main(['analyze', str(path), '-q']),

@@ -17,7 +17,7 @@ import threading
 import pytest
 from conftest import ManagedProcess, venv_bin
 
-HERE = os.path.dirname(os.path.abspath(__file__))
+HERE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # test/
 
 
 class _Driven(ManagedProcess):

@@ -19,7 +19,7 @@ from conftest import venv_bin
 from flapping_ros.bag import format as bag_format
 from flapping_ros.bag.format import BagReader, BagWriteError, BagWriter, TopicInfo
 
-HERE = os.path.dirname(os.path.abspath(__file__))
+HERE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # test/
 TYPE = 'std_msgs/msg/String'
 
 
