@@ -19,7 +19,8 @@ from pathlib import Path
 
 
 def write_bag(path, count):
-    from flapping_ros.bag.format import BagWriter, TopicInfo
+    from flapping_ros.bag.metadata import TopicInfo
+    from flapping_ros.bag.writer import BagWriter
     writer = BagWriter(path)
     topics = [f'/t{i}' for i in range(5)]
     for name in topics:
@@ -51,7 +52,7 @@ def main():
     from mcap.reader import make_reader
 
     import flapping_ros
-    from flapping_ros.bag.format import BagReader
+    from flapping_ros.bag.reader import BagReader
     with tempfile.TemporaryDirectory() as scratch:
         path = Path(args.bag) if args.bag else write_bag(Path(scratch) / 'bench', args.messages)
         reader = BagReader(path)

@@ -16,10 +16,13 @@ import time
 import numpy as np
 
 from flapping_ros.bag.cdr import compile_decoder
-from flapping_ros.bag.format import BagWriter, TopicInfo, message_definition, open_bag
+from flapping_ros.bag.metadata import TopicInfo
+from flapping_ros.bag.reader import open_bag
+from flapping_ros.bag.writer import BagWriter
 from flapping_ros.model.constants import PAPER
 from flapping_ros.model.dynamics import aero_forces
 from flapping_ros.model.scaling import RigDimensions
+from flapping_ros.ros.message_definitions import message_definition
 from flapping_ros.studies.calibration import CoefficientProblem, calibrate
 from flapping_ros.studies.recording_coefficients import coefficients_from_bag
 

@@ -125,7 +125,7 @@ def main():
                 process.kill()
                 process.wait()
 
-    from flapping_ros.bag.format import BagReader
+    from flapping_ros.bag.reader import BagReader
     reader = BagReader(bag)
     first, last, count = {}, {}, {}
     for message in reader.messages(list(FAST), in_log_time_order=False):

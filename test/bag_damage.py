@@ -11,7 +11,8 @@ from mcap.reader import make_reader
 from mcap.records import Chunk, Message
 from mcap.stream_reader import StreamReader, breakup_chunk
 
-from flapping_ros.bag.format import BagWriter, TopicInfo
+from flapping_ros.bag.metadata import TopicInfo
+from flapping_ros.bag.writer import BagWriter
 
 
 class ChunkInfo:

@@ -5,7 +5,7 @@
 event on rig/parameters for everything that takes effect, samples on a publish grid of
 1/publish_rate_hz of simulation time, skipped stamps counted in diagnostics as ``missing_stamps``)
 and writes what the rig would publish as real ROS messages (rclpy.serialization) into a bag with
-:class:`flapping_ros.bag.format.BagWriter`, with log times from a model wall clock.
+:class:`flapping_ros.bag.writer.BagWriter`, with log times from a model wall clock.
 
 It also keeps the truth the analysis never sees: every stretch of constant physics with the
 rig's own v_x' at its first stroke start (the initial condition of the return map), the stamps
@@ -13,9 +13,11 @@ really skipped, and what was published.
 """
 import dataclasses
 
-from flapping_ros.bag.format import BagWriter, TopicInfo, message_definition
+from flapping_ros.bag.metadata import TopicInfo
+from flapping_ros.bag.writer import BagWriter
 from flapping_ros.rig.engine import LiveRig
 from flapping_ros.rig.settings import SimSettings
+from flapping_ros.ros.message_definitions import message_definition
 
 EPOCH_NS = 1_700_000_000_000_000_000
 QOS = {'history': 'unknown', 'depth': 0, 'reliability': 'reliable', 'durability': 'volatile',

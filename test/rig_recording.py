@@ -7,11 +7,13 @@ independently of the rig node and of the return map the analysis compares with.
 """
 import numpy as np
 
-from flapping_ros.bag.format import BagWriter, TopicInfo, message_definition
+from flapping_ros.bag.metadata import TopicInfo
+from flapping_ros.bag.writer import BagWriter
 from flapping_ros.model.constants import PAPER
 from flapping_ros.model.dynamics import heave_position, heave_velocity
 from flapping_ros.model.integrate import reference_run
 from flapping_ros.model.scaling import RigDimensions
+from flapping_ros.ros.message_definitions import message_definition
 
 EPOCH_NS = 1_700_000_000_000_000_000
 RIG = RigDimensions()

@@ -1,6 +1,6 @@
 """The health of an MCAP bag as the reader found it: closed or not, damaged ranges, truncation.
 
-No ROS import. :class:`BagHealth` is what :attr:`flapping_ros.bag.format.BagReader.health`
+No ROS import. :class:`BagHealth` is what :attr:`flapping_ros.bag.reader.BagReader.health`
 holds; :func:`health_lines` turns it into the one-line-per-problem text that ``analyze``,
 ``replay`` and ``bag info`` print.
 

@@ -8,7 +8,7 @@ damaged ranges with their byte ranges and the messages lost, truncation.
 """
 import datetime
 
-from flapping_ros.bag.format import METADATA_FILE, STORAGE_IDENTIFIER
+from flapping_ros.bag.metadata import METADATA_FILE, STORAGE_IDENTIFIER
 
 _INDENT = ' ' * 19
 

@@ -1,6 +1,6 @@
 """A closed, indexed copy of a killed, disk-full, truncated or damaged bag (no ROS import).
 
-:func:`repair_bag` reads the input with the salvaging :class:`~flapping_ros.bag.format.BagReader`
+:func:`repair_bag` reads the input with the salvaging :class:`~flapping_ros.bag.reader.BagReader`
 (every intact chunk; damaged ranges and a torn tail skipped) and writes a new bag directory:
 ``<OUT>/<OUT name>_0.mcap`` with a summary (statistics, chunk and message indexes), the
 ``rosbag2`` metadata record, and ``metadata.yaml``. Every MCAP schema and channel is kept as it
@@ -15,14 +15,14 @@ import os
 import shutil
 from pathlib import Path
 
-from flapping_ros.bag.format import (
+from flapping_ros.bag.metadata import (
     PROFILE,
-    BagReader,
     TopicInfo,
-    _dump_yaml,
     bag_metadata,
+    dump_yaml,
     write_metadata_yaml,
 )
+from flapping_ros.bag.reader import BagReader
 from flapping_ros.util.errors import FlappingInputError
 
 #: Chunk size of the copy [bytes] (the recorder's default).
@@ -147,7 +147,7 @@ def repair_bag(source, output=None, compression='zstd'):
             metadata = bag_metadata(topics, [(file_name, first or 0, last or 0, total)],
                                     ros_distro=original.get('ros_distro') or 'jazzy',
                                     custom_data=custom)
-            writer.add_metadata('rosbag2', {'serialized_metadata': _dump_yaml(metadata)})
+            writer.add_metadata('rosbag2', {'serialized_metadata': dump_yaml(metadata)})
             writer.finish()
         write_metadata_yaml(temporary, metadata)
         check = BagReader(temporary)

@@ -23,7 +23,7 @@ def add_arguments(parser):
 
 
 def run(args):
-    from flapping_ros.bag.format import BagReader
+    from flapping_ros.bag.reader import BagReader
 
     if args.action == 'info':
         from flapping_ros.bag.info import info_lines

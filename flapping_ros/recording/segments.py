@@ -1,6 +1,6 @@
 """Offline St and tau' of a recorded rig, segment by segment, beside the model's predictions.
 
-No ROS import: works on any machine with numpy/scipy and the bag (see bag_format, cdr_reader).
+No ROS import: works on any machine with numpy/scipy and the bag (see bag/reader.py, bag/cdr.py).
 
 0. The recording is split into runs (one start of one rig, one publisher: run_split,
    rig_traces); each run is analysed on its own.
@@ -557,7 +557,7 @@ def analyze_bag(path, progress=None, node=None):
     ``node``: analyse only that node's runs (``--node``), e.g. when two rigs published on one
     namespace's topics.
     """
-    from flapping_ros.bag.format import BagReader
+    from flapping_ros.bag.reader import BagReader
     from flapping_ros.recording.run_report import run_result
 
     bag = BagReader(path)

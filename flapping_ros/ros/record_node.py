@@ -165,7 +165,8 @@ class Recorder:
     # -- discovery --
     def discover(self):
         """Subscribe to every wanted topic that has a publisher; returns True if all found."""
-        from flapping_ros.bag.format import TopicInfo, message_definition, type_description_hash
+        from flapping_ros.bag.metadata import TopicInfo
+        from flapping_ros.ros.message_definitions import message_definition, type_description_hash
         from flapping_ros.ros.qos import message_class, qos_to_dict, subscription_qos
 
         if self.record_all:
@@ -329,7 +330,7 @@ class Recorder:
 
         A write error (disk full, I/O error) stops the recording: ``write_error`` holds it.
         """
-        from flapping_ros.bag.format import BagWriteError
+        from flapping_ros.bag.writer import BagWriteError
 
         try:
             self._run()
@@ -425,7 +426,7 @@ def _main(argv, stop):
     import rclpy
 
     from flapping_ros import __version__
-    from flapping_ros.bag.format import BagWriter, default_bag_name
+    from flapping_ros.bag.writer import BagWriter, default_bag_name
     from flapping_ros.util.command_line import report_error
 
     prog = 'record'
@@ -493,7 +494,7 @@ def _make_taker(node):
 
 def _close(prog, writer, recorder):
     """Close the bag, print the report; after a write error one line naming it, status 1."""
-    from flapping_ros.bag.format import BagWriteError
+    from flapping_ros.bag.writer import BagWriteError
     from flapping_ros.util.command_line import report_error
 
     failure = recorder.write_error if recorder is not None else None

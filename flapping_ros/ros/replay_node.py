@@ -157,7 +157,7 @@ def main(argv=None):
 def _main(argv, stop):
     import rclpy
 
-    from flapping_ros.bag.format import BagReader
+    from flapping_ros.bag.reader import BagReader
     from flapping_ros.util.command_line import report_error
 
     prog = 'replay'

@@ -4,7 +4,7 @@ Works on a bag from ``flapping-ros record`` and on any bag with the rig's topics
 ``odom`` (nav_msgs/Odometry: x forward, z heave, SI), ``wrench/lift`` and ``wrench/drag``
 (geometry_msgs/WrenchStamped, force x and z [N] for the whole span) and ``rig/parameters``
 (rcl_interfaces/ParameterEvent with re_f, amplitude, chord, span, frequency, density). The bag
-is read with :mod:`flapping_ros.bag.format` and :mod:`flapping_ros.bag.cdr` (read-only).
+is read with :mod:`flapping_ros.bag.reader` and :mod:`flapping_ros.bag.cdr` (read-only).
 
 Per sample, with v = (v_x, v_z) the plate's velocity in still fluid (eq. 2.3):
 
@@ -88,7 +88,7 @@ def coefficients_from_bag(path, min_speed_fraction=MIN_SPEED_FRACTION, re_range=
         Raises FlappingInputError (one line) for a bag without forces or parameters.
     """
     from flapping_ros.bag.cdr import compile_decoder
-    from flapping_ros.bag.format import open_bag
+    from flapping_ros.bag.reader import open_bag
     from flapping_ros.recording.segments import find_rigs
 
     bag = open_bag(path)

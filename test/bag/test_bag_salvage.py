@@ -15,7 +15,7 @@ import bag_damage
 import pytest
 import rig_live
 
-from flapping_ros.bag.format import BagReader
+from flapping_ros.bag.reader import BagReader
 from flapping_ros.cli import main as cli
 from flapping_ros.ros import replay_node
 from flapping_ros.util.errors import FlappingInputError

@@ -11,8 +11,11 @@ import pytest
 import yaml
 
 from flapping_ros.bag import cdr as cdr_reader
-from flapping_ros.bag import format as bag_format
-from flapping_ros.bag.format import BagReader, BagWriter, TopicInfo, message_definition
+from flapping_ros.bag.metadata import TopicInfo
+from flapping_ros.bag.reader import BagReader
+from flapping_ros.bag.writer import BagWriter
+from flapping_ros.ros.message_definitions import message_definition, type_description_hash
+from flapping_ros.util.errors import FlappingInputError
 
 TYPES = ['nav_msgs/msg/Odometry', 'geometry_msgs/msg/WrenchStamped',
          'diagnostic_msgs/msg/DiagnosticArray', 'rcl_interfaces/msg/ParameterEvent',
@@ -161,7 +164,7 @@ def _write_bag(path, rng, count=300, chunk_size=4096, compression='zstd'):
     writer = BagWriter(path, compression=compression, chunk_size=chunk_size)
     for index, type_name in enumerate(TYPES):
         writer.add_topic(TopicInfo(f'/t{index}', type_name, QOS,
-                                   bag_format.type_description_hash(type_name),
+                                   type_description_hash(type_name),
                                    *message_definition(type_name)))
     written = []
     for i in range(count):
@@ -282,9 +285,9 @@ def test_own_reader_orders_by_log_time_and_reads_a_torn_tail(tmp_path):
 
 def test_output_that_exists_is_refused(tmp_path):
     (tmp_path / 'bag').mkdir()
-    with pytest.raises(bag_format.FlappingInputError, match='already exists'):
+    with pytest.raises(FlappingInputError, match='already exists'):
         BagWriter(tmp_path / 'bag')
-    with pytest.raises(bag_format.FlappingInputError, match='compression'):
+    with pytest.raises(FlappingInputError, match='compression'):
         BagWriter(tmp_path / 'other', compression='gzip')
 
 
@@ -300,7 +303,7 @@ def test_channels_per_publisher_read_back_by_every_reader(tmp_path):
 
     writer = BagWriter(tmp_path / 'bag', chunk_size=2048)
     type_name = 'std_msgs/msg/String'
-    writer.add_topic(TopicInfo('/s', type_name, QOS, bag_format.type_description_hash(type_name),
+    writer.add_topic(TopicInfo('/s', type_name, QOS, type_description_hash(type_name),
                                *message_definition(type_name)))
     gids = ['0a' * 16, '0b' * 16, '0c' * 16]
     channels = [writer.add_publisher('/s', gid) for gid in gids]

@@ -13,7 +13,8 @@ import pytest
 import yaml
 from rig_recording import RELIABLE
 
-from flapping_ros.bag.format import BagReader, _dump_yaml
+from flapping_ros.bag.metadata import dump_yaml
+from flapping_ros.bag.reader import BagReader
 from flapping_ros.cli import main as cli
 
 
@@ -150,7 +151,7 @@ def test_repair_keeps_one_channel_per_publisher(tmp_path, capsys):
         writer.start(profile='ros2', library='test')
         schema = writer.register_schema('std_msgs/msg/String', 'ros2msg', b'string data')
         channels = [writer.register_channel('/odom', 'cdr', schema, metadata={
-            'offered_qos_profiles': _dump_yaml([dict(RELIABLE, depth=i + 1)]),
+            'offered_qos_profiles': dump_yaml([dict(RELIABLE, depth=i + 1)]),
             'topic_type_hash': '',
             'publisher_gid': gid}) for i, gid in enumerate(gids)]
         for i in range(300):

@@ -151,7 +151,9 @@ def _bad_inputs(tmp_path, synthetic_bag):
     from rclpy.serialization import serialize_message
     from std_msgs.msg import String
 
-    from flapping_ros.bag.format import BagWriter, TopicInfo, message_definition
+    from flapping_ros.bag.metadata import TopicInfo
+    from flapping_ros.bag.writer import BagWriter
+    from flapping_ros.ros.message_definitions import message_definition
 
     good = next(synthetic_bag.glob('*.mcap')).read_bytes()
     cases = {'missing': (tmp_path / 'nothing_here', 'no such file or directory')}

@@ -15,7 +15,7 @@ import json
 import inprocess_rig as ip
 import pytest
 
-from flapping_ros.bag.format import BagReader
+from flapping_ros.bag.reader import BagReader
 from flapping_ros.cli import main as cli
 from flapping_ros.model.return_map import terminal_state
 from flapping_ros.model.stability import tau_prime

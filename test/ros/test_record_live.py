@@ -22,7 +22,7 @@ import yaml
 from conftest import venv_bin
 from rig_live import FAST_TOPICS, SCHEDULE
 
-from flapping_ros.bag.format import BagReader
+from flapping_ros.bag.reader import BagReader
 
 
 @pytest.fixture(scope='module')

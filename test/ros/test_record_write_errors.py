@@ -16,8 +16,11 @@ import pytest
 import yaml
 from conftest import venv_bin
 
-from flapping_ros.bag import format as bag_format
-from flapping_ros.bag.format import BagReader, BagWriteError, BagWriter, TopicInfo
+from flapping_ros.bag import writer as bag_writer
+from flapping_ros.bag.metadata import TopicInfo
+from flapping_ros.bag.reader import BagReader
+from flapping_ros.bag.writer import BagWriteError, BagWriter
+from flapping_ros.ros.message_definitions import message_definition
 
 HERE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # test/
 TYPE = 'std_msgs/msg/String'
@@ -34,7 +37,7 @@ class _DiskFull:
 
     def __init__(self, monkeypatch, limit, forever):
         self.limit, self.forever, self.failures = limit, forever, 0
-        original = bag_format._FileSink.write
+        original = bag_writer._FileSink.write
         injector = self
 
         def write(sink, data):
@@ -46,13 +49,13 @@ class _DiskFull:
                 raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
             return original(sink, data)
 
-        monkeypatch.setattr(bag_format._FileSink, 'write', write)
+        monkeypatch.setattr(bag_writer._FileSink, 'write', write)
 
 
 def _fill(path, chunk_size=4096):
     writer = BagWriter(path, chunk_size=chunk_size)
-    writer.add_topic(TopicInfo('/a', TYPE, [], '', *bag_format.message_definition(TYPE)))
-    writer.add_topic(TopicInfo('/b', TYPE, [], '', *bag_format.message_definition(TYPE)))
+    writer.add_topic(TopicInfo('/a', TYPE, [], '', *message_definition(TYPE)))
+    writer.add_topic(TopicInfo('/b', TYPE, [], '', *message_definition(TYPE)))
     channels = [writer.add_publisher('/a', '01' * 16), writer.add_publisher('/a', '02' * 16),
                 writer.add_publisher('/b', None)]
     sent = []

@@ -12,7 +12,7 @@ import rig_recording
 from conftest import venv_bin
 
 from flapping_ros.bag.cdr import compile_decoder
-from flapping_ros.bag.format import BagReader
+from flapping_ros.bag.reader import BagReader
 from flapping_ros.ros import replay_node
 
 RATE = 4.0

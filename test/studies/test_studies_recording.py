@@ -19,9 +19,11 @@ from rig_recording import (
     rig_parameters,
 )
 
-from flapping_ros.bag.format import BagWriter, TopicInfo, message_definition
+from flapping_ros.bag.metadata import TopicInfo
+from flapping_ros.bag.writer import BagWriter
 from flapping_ros.cli import main as cli
 from flapping_ros.model.constants import PAPER
+from flapping_ros.ros.message_definitions import message_definition
 from flapping_ros.studies.calibration import CoefficientProblem, calibrate
 from flapping_ros.studies.recording_coefficients import coefficients_from_bag
 
