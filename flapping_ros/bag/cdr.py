@@ -17,6 +17,7 @@ count plus elements.
 import re
 import struct
 
+from flapping_ros.bag.type_names import full_type_name, split_type_name
 from flapping_ros.util.errors import FlappingInputError
 
 _NUMBERS = {'bool': '?', 'byte': 'B', 'char': 'B', 'uint8': 'B', 'int8': 'b',
@@ -25,15 +26,6 @@ _NUMBERS = {'bool': '?', 'byte': 'B', 'char': 'B', 'uint8': 'B', 'int8': 'b',
 _STRINGS = {'string', 'wstring'}
 _DELIMITER = re.compile(r'^={80}\s*$', re.MULTILINE)
 _FIELD = re.compile(r'^\s*([A-Za-z][\w/]*)(<=\d+)?(\[(<=)?(\d*)\])?\s+([A-Za-z]\w*)\s*(.*)$')
-
-
-def _full_name(name, package):
-    parts = name.split('/')
-    if len(parts) == 1:
-        return f'{package}/msg/{name}'
-    if len(parts) == 2:
-        return f'{parts[0]}/msg/{parts[1]}'
-    return name
 
 
 def parse_schema(schema_name, text):
@@ -47,7 +39,7 @@ def parse_schema(schema_name, text):
     for index, block in enumerate(blocks):
         lines = block.splitlines()
         if index == 0:
-            name = _full_name(schema_name, schema_name.split('/')[0])
+            name = full_type_name(schema_name)
         else:
             while lines and not lines[0].strip():
                 lines.pop(0)
@@ -55,8 +47,8 @@ def parse_schema(schema_name, text):
                 raise FlappingInputError(
                     f'schema of {schema_name}: dependency block {index} has no "MSG:" line')
             declared = lines.pop(0)[4:].strip()
-            name = _full_name(declared, declared.split('/')[0])
-        package = name.split('/')[0]
+            name = full_type_name(declared)
+        package = split_type_name(name)[0]
         fields = []
         for line in lines:
             line = line.split('#', 1)[0].strip()
@@ -69,7 +61,7 @@ def parse_schema(schema_name, text):
             if rest.startswith('='):
                 continue  # a constant
             if field_type not in _NUMBERS and field_type not in _STRINGS:
-                field_type = _full_name(field_type, package)
+                field_type = full_type_name(field_type, package)
             if array is None:
                 kind, count = None, 1
             elif length and not bounded:
@@ -187,7 +179,7 @@ def compile_decoder(schema_name, schema_text):
     bytes that do not fit the schema.
     """
     definitions = parse_schema(schema_name, schema_text)
-    steps = _finalise(_plan(_full_name(schema_name, schema_name.split('/')[0]), definitions))
+    steps = _finalise(_plan(full_type_name(schema_name), definitions))
 
     def decode(data):
         if len(data) < 4 or data[0] != 0 or data[1] not in (0, 1):

@@ -16,6 +16,7 @@ from rclpy.qos import (
     ReliabilityPolicy,
 )
 
+from flapping_ros.bag.type_names import split_type_name
 from flapping_ros.util.errors import FlappingInputError
 
 #: Reader history depth: at least the rig's own stream history (sim_node.STREAM_DEPTH: twice
@@ -112,11 +113,7 @@ def replay_qos(recorded):
 
 def message_class(type_name):
     """The Python class of a ROS message type name such as ``nav_msgs/msg/Odometry``."""
-    parts = type_name.split('/')
-    if len(parts) == 2:
-        parts = [parts[0], 'msg', parts[1]]
-    if len(parts) != 3:
-        raise FlappingInputError(f'message type {type_name!r} is not of the form pkg/msg/Type')
+    parts = split_type_name(type_name)
     try:
         module = importlib.import_module(f'{parts[0]}.{parts[1]}')
         return getattr(module, parts[2])
