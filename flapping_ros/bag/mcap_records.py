@@ -3,9 +3,9 @@
 The layout is the MCAP specification's (https://mcap.dev/spec): a record is an opcode byte, a
 uint64 length and that many bytes; strings are a uint32 length and UTF-8 bytes; maps a uint32
 byte length and key/value strings. A chunk holds records, compressed (zstd or lz4) and checked
-by a CRC-32 of the uncompressed bytes. The readers in :mod:`flapping_ros.bag.reader` walk the
-file with these helpers; they parse the few fields they need with ``struct`` in place rather
-than building one ``mcap.records`` object per record (see :func:`inner_records`).
+by a CRC-32 of the uncompressed bytes. :class:`flapping_ros.bag.reader.BagReader` walks the
+file with these helpers and parses the few fields it needs with ``struct`` in place rather than
+building one ``mcap.records`` object per record (measured: :func:`inner_records`).
 """
 import struct
 import zlib
@@ -87,7 +87,10 @@ def open_chunk(body):
 
 
 def inner_records(data):
-    """The records of a checked chunk: yields (opcode, record bytes view)."""
+    """The records of a checked chunk: yields (opcode, record bytes view).
+
+    Kept over mcap.records: 0.36x its parse time, 0.56x whole read (bench_bag_read.py).
+    """
     view = memoryview(data)
     position, end = 0, len(data)
     unpack = struct.unpack_from

@@ -30,10 +30,6 @@ class _Missing(Exception):
 def compose_definition(type_name, interface_text):
     """The complete definition of ``type_name`` as rosbag2 stores it: ``(encoding, text)``.
 
-    Own code, not rosbags' ``generate_msgdef``: that one rebuilds a normalised text from its
-    type store, where rosbag2 stores the ``.msg`` files verbatim (comments, constants, layout);
-    cost measured in ``benchmarks/bench_message_definition.py``.
-
     Parameters
     ----------
     type_name : str

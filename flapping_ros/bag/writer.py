@@ -132,6 +132,8 @@ class BagWriteError(Exception):
 class BagWriter:
     """Writes one rosbag2 bag directory (``metadata.yaml`` + ``<name>_0.mcap``).
 
+    Kept: 1.05x the CPU of mcap's Writer, which it wraps; 0.66x mcap_ros2's (bench_bag_write.py).
+
     ``compression``: ``'zstd'``, ``'lz4'`` or ``'none'`` (per chunk). A chunk is closed when it
     exceeds ``chunk_size`` bytes or on :meth:`flush`; completed chunks are on disk, so a killed
     writer loses only the chunk in progress. :meth:`close` writes the summary and metadata.

@@ -41,6 +41,8 @@ def interface_text(type_name, extension, share=share_directory):
 def message_definition(type_name, share=share_directory):
     """``(encoding, text)`` of ``type_name`` as rosbag2 stores it, from the installed files.
 
+    Kept: rosbags' text is not the verbatim .msg; 0.44 vs 0.14 ms (bench_message_definition.py).
+
     See :func:`flapping_ros.bag.message_definitions.compose_definition`; ``share(package) ->
     path`` locates a package's share directory.
     """

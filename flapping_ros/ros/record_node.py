@@ -303,7 +303,10 @@ class Recorder:
 
     def poll(self, timeout_ns=WAIT_TIMEOUT_NS):
         """Wait up to ``timeout_ns`` for messages and write those that have arrived (at most
-        DRAIN_LIMIT per topic); returns True if any topic had messages."""
+        DRAIN_LIMIT per topic); returns True if any topic had messages.
+
+        Kept over an executor: 0.39x the CPU of an executor subscriber (bench_record.py).
+        """
         from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
         topics = list(self.topics.values())
