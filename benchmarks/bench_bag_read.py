@@ -28,9 +28,23 @@ import time
 from pathlib import Path
 
 
+def bag_classes():
+    """(BagReader, BagWriter, TopicInfo) of the flapping_ros on the path.
+
+    A checkout before the split of bag/format.py (issue 8) has them in one module; importing
+    that lets this script measure the "before" of a before/after on PYTHONPATH.
+    """
+    try:
+        from flapping_ros.bag.metadata import TopicInfo
+        from flapping_ros.bag.reader import BagReader
+        from flapping_ros.bag.writer import BagWriter
+    except ImportError:
+        from flapping_ros.bag.format import BagReader, BagWriter, TopicInfo
+    return BagReader, BagWriter, TopicInfo
+
+
 def write_bag(path, count):
-    from flapping_ros.bag.metadata import TopicInfo
-    from flapping_ros.bag.writer import BagWriter
+    _, BagWriter, TopicInfo = bag_classes()
     writer = BagWriter(path)
     topics = [f'/t{i}' for i in range(5)]
     for name in topics:
@@ -138,7 +152,7 @@ def main():
     from mcap.reader import make_reader
 
     import flapping_ros
-    from flapping_ros.bag.reader import BagReader
+    BagReader = bag_classes()[0]
     with tempfile.TemporaryDirectory() as scratch:
         path = Path(args.bag) if args.bag else write_bag(Path(scratch) / 'bench', args.messages)
         reader = BagReader(path)
@@ -164,6 +178,11 @@ def main():
         print(f'mcap library seeking read: {t_base * 1e3:8.1f} ms (baseline)')
         print(f'ratio ours / baseline:     {t_ours / t_base:8.3f}')
         print(f'ratio open / baseline:     {t_open / t_base:8.3f}')
+        try:
+            import flapping_ros.bag.mcap_records  # noqa: F401
+        except ImportError:
+            print('(no flapping_ros.bag.mcap_records here: no parser comparison)')
+            return
 
         chunks = chunk_contents(reader)
         if parse_ours(chunks) != parse_mcap(chunks):

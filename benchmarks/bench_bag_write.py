@@ -55,9 +55,12 @@ def main():
     from mcap_ros2.writer import Writer as Ros2Writer
 
     import flapping_ros
-    from flapping_ros.bag.metadata import TopicInfo
-    from flapping_ros.bag.reader import BagReader
-    from flapping_ros.bag.writer import BagWriter
+    try:
+        from flapping_ros.bag.metadata import TopicInfo
+        from flapping_ros.bag.reader import BagReader
+        from flapping_ros.bag.writer import BagWriter
+    except ImportError:    # a checkout before the split of bag/format.py (issue 8)
+        from flapping_ros.bag.format import BagReader, BagWriter, TopicInfo
 
     rng = random.Random(8)
     texts = [''.join(rng.choices(string.ascii_letters, k=288)) for _ in range(64)]

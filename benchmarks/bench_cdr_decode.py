@@ -11,6 +11,7 @@ same field values. Prints us per message and the ratios ours / baseline.
     python benchmarks/bench_cdr_decode.py [--messages 20000] [--repeat 5]
 """
 import argparse
+import os
 import random
 import time
 
@@ -63,8 +64,13 @@ def main():
     from rosbags.typesys import Stores, get_typestore
 
     from flapping_ros.bag.cdr import compile_decoder
-    from flapping_ros.ros.message_definitions import message_definition
+    try:
+        from flapping_ros.ros.message_definitions import message_definition
+    except ImportError:    # a checkout before the split of bag/format.py (issue 8)
+        from flapping_ros.bag.format import message_definition
 
+    import flapping_ros
+    print(f'flapping_ros from {os.path.dirname(flapping_ros.__file__)}')
     store = get_typestore(Stores.ROS2_JAZZY)
     rng = random.Random(8)
     for type_name, make, key, path in (
