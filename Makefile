@@ -47,6 +47,10 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_parameter_maps.py
 	$(BIN)/python benchmarks/bench_sim.py
 	$(BIN)/python benchmarks/bench_record.py
+	$(BIN)/python benchmarks/bench_bag_read.py
+	$(BIN)/python benchmarks/bench_bag_write.py
+	$(BIN)/python benchmarks/bench_cdr_decode.py
+	$(BIN)/python benchmarks/bench_message_definition.py
 
 # The paper's figures, tables and the bifurcation analysis (PNG, CSV, JSON in out/paper).
 paper: $(STAMP)

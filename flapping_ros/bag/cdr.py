@@ -175,7 +175,7 @@ def _run(steps, data, position, order, out):
 def compile_decoder(schema_name, schema_text):
     """``decode(data) -> dict`` for CDR messages of type ``schema_name`` (see module docstring).
 
-    Kept over rosbags: 5.8 us per Odometry vs 9.1 us (ratio 0.64, bench_cdr_decode.py).
+    Kept over rosbags: 5.8 us per Odometry vs 9.1-9.6 us (ratio 0.61-0.64, bench_cdr_decode.py).
 
     Raises FlappingInputError for a schema it cannot parse; ``decode`` raises ValueError for
     bytes that do not fit the schema.

@@ -89,7 +89,7 @@ def open_chunk(body):
 def inner_records(data):
     """The records of a checked chunk: yields (opcode, record bytes view).
 
-    Kept over mcap.records: 0.36x its parse time, 0.56x whole read (bench_bag_read.py).
+    Kept over mcap.records: 0.36x its parse time, 0.56-0.58x whole read (bench_bag_read.py).
     """
     view = memoryview(data)
     position, end = 0, len(data)

@@ -132,7 +132,7 @@ class BagWriteError(Exception):
 class BagWriter:
     """Writes one rosbag2 bag directory (``metadata.yaml`` + ``<name>_0.mcap``).
 
-    Kept: 1.05x the CPU of mcap's Writer, which it wraps; 0.66x mcap_ros2's (bench_bag_write.py).
+    Kept: 1.01-1.05x the CPU of mcap's Writer (it wraps it); 0.6x mcap_ros2's (bench_bag_write.py).
 
     ``compression``: ``'zstd'``, ``'lz4'`` or ``'none'`` (per chunk). A chunk is closed when it
     exceeds ``chunk_size`` bytes or on :meth:`flush`; completed chunks are on disk, so a killed
