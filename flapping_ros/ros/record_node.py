@@ -305,7 +305,7 @@ class Recorder:
         """Wait up to ``timeout_ns`` for messages and write those that have arrived (at most
         DRAIN_LIMIT per topic); returns True if any topic had messages.
 
-        Kept over an executor: 0.39x the CPU of an executor subscriber (bench_record.py).
+        Kept over an executor: 0.39-0.43x the CPU of an executor subscriber (bench_record.py).
         """
         from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
