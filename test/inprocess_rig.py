@@ -63,7 +63,7 @@ class InProcessRig:
     def __init__(self, writer, values, wall_s=0.0, node='/flapping_sim', namespace='',
                  run=1, truth=None, diagnostics_keys=True, real_time_factor=20.0):
         self.writer, self.node, self.namespace, self.run = writer, node, namespace, run
-        self.settings = SimSettings(values)
+        self.settings = SimSettings.from_mapping(values)
         self.rig = LiveRig(self.settings)
         self.wall_s = wall_s                 # model wall clock [s] at the current step
         self.rtf = real_time_factor
@@ -137,8 +137,8 @@ class InProcessRig:
     # --- driving -------------------------------------------------------------------------
     @property
     def steps_per_publish(self):
-        per = self.rig.steps_per_period / (self.settings['publish_rate_hz']
-                                           / self.settings['frequency'])
+        per = self.rig.steps_per_period / (self.settings.publish_rate_hz
+                                           / self.settings.frequency)
         assert abs(per - round(per)) < 1e-9, 'publish grid must fall on steps'
         return int(round(per))
 
@@ -149,7 +149,7 @@ class InProcessRig:
         ``lose``: ticks published but never recorded (the rig does not know).
         """
         ticks = int(round(periods * self.rig.steps_per_period / self.steps_per_publish))
-        period_s = 1.0 / self.settings['publish_rate_hz']
+        period_s = 1.0 / self.settings.publish_rate_hz
         skipped = False
         for k in range(ticks):
             # Step by step up to the tick, stopping at stroke starts for the truth.

@@ -31,8 +31,8 @@ from flapping_ros.rig.stroke_average import StrokeAverage
 
 
 @dataclasses.dataclass(frozen=True)
-class RigSample:
-    """The rig's state at one step, dimensionless (primed) and SI."""
+class PlateSample:
+    """The plate's state and forces at one physics step, dimensionless (primed) and SI."""
 
     steps: int            # physics steps since start
     stamp_ns: int         # simulation time [ns]
@@ -71,17 +71,17 @@ class LiveRig:
     """
 
     def __init__(self, settings):
-        self.dt = settings['dt']
+        self.dt = settings.dt
         self.steps_per_period = settings.steps_per_period
-        self._ns_per_step = self.dt / settings['frequency'] * 1e9
+        self._ns_per_step = self.dt / settings.frequency * 1e9
         self.effective = settings
         self._pending_amplitude = None
         self.reset_pending = False
         self.steps = 0
         self.resets = 0
-        self._stepper = FixedStepStepper(settings['mass'], settings['amplitude'],
-                                         settings['re_f'], settings.constants, dt=self.dt,
-                                         v0=settings['initial_speed'])
+        self._stepper = FixedStepStepper(settings.mass, settings.amplitude,
+                                         settings.re_f, settings.constants, dt=self.dt,
+                                         v0=settings.initial_speed)
         self._set_scales(settings)
         self.stroke_average = StrokeAverage()
         self.stroke_average.restart(0, self._stepper.x)
@@ -99,16 +99,16 @@ class LiveRig:
         Read-only values (dt, rig dimensions) must not differ.
         """
         for name in ('dt', 'chord', 'span', 'frequency', 'density'):
-            if settings[name] != self.effective[name]:
+            if getattr(settings, name) != getattr(self.effective, name):
                 raise ValueError(f'{name} is fixed for the life of the rig')
-        current_amplitude = self.effective['amplitude']
-        self._pending_amplitude = (settings['amplitude']
-                                   if settings['amplitude'] != current_amplitude else None)
+        current_amplitude = self.effective.amplitude
+        self._pending_amplitude = (settings.amplitude
+                                   if settings.amplitude != current_amplitude else None)
         now = settings.replace(amplitude=current_amplitude)
         changed = now != self.effective
         if changed:
             self.effective = now
-            self._stepper.mass, self._stepper.re_f = now['mass'], now['re_f']
+            self._stepper.mass, self._stepper.re_f = now.mass, now.re_f
             self._stepper.constants = now.constants
             self._set_scales(now)
         return changed
@@ -164,29 +164,29 @@ class LiveRig:
         if self.reset_pending:
             self.reset_pending = False
             self.resets += 1
-            self._stepper.reset(v0=self.effective['initial_speed'], x0=0.0, t0=float(stroke))
+            self._stepper.reset(v0=self.effective.initial_speed, x0=0.0, t0=float(stroke))
             self.stroke_average.restart(stroke, 0.0)
             events.append(RigEvent('reset', self.steps, self.stamp_ns()))
         return events
 
     # --- outputs --------------------------------------------------------------------------
     def sample(self):
-        """The current state and forces as a RigSample."""
+        """The current state and forces as a PlateSample."""
         st = self._stepper
-        amplitude = self.effective['amplitude']
+        amplitude = self.effective.amplitude
         t, x, vx = st.t, st.x, st.vx
         y = heave_position(t, amplitude, ScalarMath)
         vy = heave_velocity(t, amplitude, ScalarMath)
         lift_x, lift_y, drag_x, drag_y = aero_forces(vx, vy, st.re_f, amplitude,
                                                      self._constants, ScalarMath)
         length, speed, force = self._length, self._speed, self._force
-        return RigSample(self.steps, self.stamp_ns(), t, x, vx, y, vy, (lift_x, lift_y),
+        return PlateSample(self.steps, self.stamp_ns(), t, x, vx, y, vy, (lift_x, lift_y),
                          (drag_x, drag_y), (x * length, y * length), (vx * speed, vy * speed),
                          (lift_x * force, lift_y * force), (drag_x * force, drag_y * force))
 
     def flow_state(self, sample):
         """Attack angle [rad] and instantaneous Reynolds number of a sample (paper section 2.2)."""
-        amplitude = self.effective['amplitude']
+        amplitude = self.effective.amplitude
         return (attack_angle(sample.vx, sample.vy, ScalarMath),
-                instantaneous_reynolds(sample.vx, sample.vy, self.effective['re_f'], amplitude,
+                instantaneous_reynolds(sample.vx, sample.vy, self.effective.re_f, amplitude,
                                        ScalarMath))

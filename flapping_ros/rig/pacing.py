@@ -75,3 +75,39 @@ class RealTimeSchedule:
         self.dropped_steps += behind
         self.anchor(wall, steps)
         return behind
+
+
+class TickGrid:
+    """The publish ticks: deadlines on a grid of publish periods from an origin [s wall].
+
+    Tick ``k`` is due at ``origin + k * period``. The grid restarts with the time base
+    (:meth:`restart`); a change of the publish rate continues from the last tick run, so no
+    tick is run twice and none is invented in the past.
+    """
+
+    __slots__ = ('origin', 'k', 'period')
+
+    def __init__(self, origin, period):
+        self.origin, self.k, self.period = float(origin), 0, float(period)
+
+    def restart(self, origin):
+        """Tick 0 is due at ``origin`` (it publishes the current state if that is new)."""
+        self.origin, self.k = float(origin), 0
+
+    def set_period(self, period):
+        """A new publish period [s]; the grid goes on from the last tick run."""
+        if period == self.period:
+            return
+        if self.k > 0:
+            self.origin += (self.k - 1) * self.period
+            self.k = 1
+        self.period = float(period)
+
+    @property
+    def deadline(self):
+        """When the next tick is due [s wall]."""
+        return self.origin + self.k * self.period
+
+    def skip_to(self, wall):
+        """Skip every tick due by ``wall`` (while paused: no ticks)."""
+        self.k = int((wall - self.origin) / self.period) + 1

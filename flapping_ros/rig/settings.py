@@ -1,9 +1,10 @@
 """The live rig's parameters: names, defaults, ranges, descriptions and validation (no ROS).
 
 One table, :data:`SIM_PARAMETERS`, describes every parameter of the ``flapping_sim`` node; the
-node turns it into ROS ``ParameterDescriptor``s, and :class:`SimSettings` validates a complete
-set of values (each value, then the combinations: dt divides a quarter stroke, the RK4 step
-stable).
+node turns it into ROS ``ParameterDescriptor``s (:mod:`flapping_ros.ros.sim_parameters`), and
+:class:`SimSettings`, a frozen dataclass with one attribute per row of the table, validates a
+complete set of values (each value, then the combinations: dt divides a quarter stroke
+(:data:`flapping_ros.model.integrate.STEP_RULE`), the RK4 step stable).
 The nine aerodynamic constants come from
 :data:`flapping_ros.model.constants.CONSTANT_SPECS` (radians)
 and the rig's dimensions default to :class:`flapping_ros.model.scaling.RigDimensions`.
@@ -144,76 +145,97 @@ SIM_PARAMETERS = types.MappingProxyType({spec.name: spec for spec in (
 AT_STROKE_START = frozenset({'amplitude'})
 
 
-class SimSettings:
-    """A complete, validated, immutable set of the node's parameter values.
+class _SettingsMethods:
+    """What every :class:`SimSettings` can do besides holding its values (see there)."""
 
-    ``SimSettings()`` holds the defaults; ``settings.replace(re_f=100.0)`` returns a validated
-    copy or raises FlappingInputError with a one-line reason. Index like a mapping.
-    """
+    __slots__ = ()
 
-    __slots__ = ('_values',)
-
-    def __init__(self, values=None):
-        merged = {name: spec.default for name, spec in SIM_PARAMETERS.items()}
-        for name, value in dict(values or {}).items():
-            if name not in SIM_PARAMETERS:
-                raise FlappingInputError(
-                    f'unknown parameter {name!r}; known: {", ".join(SIM_PARAMETERS)}')
-            merged[name] = SIM_PARAMETERS[name].check(value)
-        self._values = types.MappingProxyType(merged)
+    def __post_init__(self):
+        for spec in SIM_PARAMETERS.values():   # each value, converted to its type
+            object.__setattr__(self, spec.name, spec.check(getattr(self, spec.name)))
         self._check_combinations()
 
+    @classmethod
+    def from_mapping(cls, values=None):
+        """Settings from ``{name: value}`` (the defaults for names not given).
+
+        Raises
+        ------
+        FlappingInputError
+            For an unknown name or a bad value, with a one-line reason.
+        """
+        values = dict(values or {})
+        unknown = [name for name in values if name not in SIM_PARAMETERS]
+        if unknown:
+            raise FlappingInputError(
+                f'unknown parameter {unknown[0]!r}; known: {", ".join(SIM_PARAMETERS)}')
+        return cls(**values)
+
     def _check_combinations(self):
-        dt = check_step(self['dt'])     # every stroke start and reversal on a step
+        dt = check_step(self.dt)     # every stroke start and reversal on a step
         ratio = self.step_rate_product()
         if not ratio <= RK4_STEP_RATE_LIMIT:
             raise FlappingInputError(
-                f'dt = {dt:g} is too large for mass = {self["mass"]:g}, amplitude = '
-                f'{self["amplitude"]:g}, re_f = {self["re_f"]:g} (step x rate = {ratio:.3g} > '
+                f'dt = {dt:g} is too large for mass = {self.mass:g}, amplitude = '
+                f'{self.amplitude:g}, re_f = {self.re_f:g} (step x rate = {ratio:.3g} > '
                 f'{RK4_STEP_RATE_LIMIT}, RK4 would be unstable); use a smaller dt or a larger '
                 'mass or re_f')
 
     def step_rate_product(self):
         """dt times the largest linearised rate of eq. 2.3 the plate can meet (RK4 stability)."""
-        speed = max(SPEED_CAP_PER_AMPLITUDE * self['amplitude'], abs(self['initial_speed']))
-        return self['dt'] * float(rate_bound(speed, self['mass'], self['amplitude'], self['re_f'],
-                                             self.constants))
+        speed = max(SPEED_CAP_PER_AMPLITUDE * self.amplitude, abs(self.initial_speed))
+        return self.dt * float(rate_bound(speed, self.mass, self.amplitude, self.re_f,
+                                          self.constants))
 
-    def __getitem__(self, name):
-        return self._values[name]
-
-    def __eq__(self, other):
-        return isinstance(other, SimSettings) and dict(self._values) == dict(other._values)
-
-    def __hash__(self):
-        return hash(tuple(self._values.items()))
-
-    def __repr__(self):
-        return f'SimSettings({dict(self._values)!r})'
+    def value(self, name):
+        """The value of the parameter called ``name`` (for loops over the table)."""
+        if name not in SIM_PARAMETERS:
+            raise KeyError(name)
+        return getattr(self, name)
 
     def as_dict(self):
         """All values as a plain dict, in :data:`SIM_PARAMETERS` order."""
-        return dict(self._values)
+        return {name: getattr(self, name) for name in SIM_PARAMETERS}
 
     def replace(self, **changes):
-        """A validated copy with some values changed."""
-        return SimSettings({**self._values, **changes})
+        """A validated copy with some values changed (FlappingInputError on a bad one)."""
+        unknown = [name for name in changes if name not in SIM_PARAMETERS]
+        if unknown:
+            raise FlappingInputError(
+                f'unknown parameter {unknown[0]!r}; known: {", ".join(SIM_PARAMETERS)}')
+        return dataclasses.replace(self, **changes)
 
     def differences(self, other):
         """Names whose values differ between ``self`` and ``other``."""
-        return [name for name in SIM_PARAMETERS if self[name] != other[name]]
+        return [name for name in SIM_PARAMETERS if getattr(self, name) != getattr(other, name)]
 
     @property
     def constants(self):
         """The nine aerodynamic constants as an :class:`AeroConstants`."""
-        return AeroConstants(**{name: self._values[name] for name in CONSTANT_SPECS})
+        return AeroConstants(**{name: getattr(self, name) for name in CONSTANT_SPECS})
 
     @property
     def rig(self):
         """The rig's dimensions as a :class:`RigDimensions` (SI conversions)."""
-        return RigDimensions(self['chord'], self['span'], self['frequency'], self['density'])
+        return RigDimensions(self.chord, self.span, self.frequency, self.density)
 
     @property
     def steps_per_period(self):
         """Physics steps per flapping period, 1/dt (an integer, a multiple of 4)."""
-        return round(1.0 / self['dt'])
+        return round(1.0 / self.dt)
+
+
+#: A complete, validated, immutable set of the node's parameter values: a frozen dataclass
+#: with one attribute per row of :data:`SIM_PARAMETERS` (``settings.re_f``), built from that
+#: table so that it stays the one list of parameters. ``SimSettings()`` holds the defaults,
+#: ``SimSettings(re_f=100.0)`` or ``SimSettings.from_mapping({...})`` validated values, and
+#: ``settings.replace(re_f=100.0)`` a validated copy; a bad value raises FlappingInputError
+#: with a one-line reason.
+SimSettings = dataclasses.make_dataclass(
+    'SimSettings',
+    [(spec.name, object, dataclasses.field(default=spec.default))
+     for spec in SIM_PARAMETERS.values()],
+    bases=(_SettingsMethods,), frozen=True, namespace={"__module__": __name__})
+SimSettings.__doc__ = (
+    'A complete, validated, immutable set of the ``flapping_sim`` parameters (one attribute '
+    'per row of SIM_PARAMETERS; see the module docstring).')

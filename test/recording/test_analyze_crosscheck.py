@@ -34,7 +34,7 @@ def _start_values(rng):
                            mass=float(rng.choice(MASS)),
                            publish_rate_hz=float(rng.choice(SAMPLES_PER_STROKE)))
         try:
-            ip.SimSettings(values)
+            ip.SimSettings.from_mapping(values)
             return values
         except FlappingInputError:
             continue

@@ -24,11 +24,11 @@ from flapping_ros.util.errors import FlappingInputError
 def test_defaults_are_the_papers_and_the_rig_dimensions():
     s = SimSettings()
     for name, spec in CONSTANT_SPECS.items():
-        assert s[name] == spec[0]
+        assert getattr(s, name) == spec[0]
     assert s.constants == PAPER
     assert s.rig == RigDimensions()
-    assert s['initial_speed'] == 0.01 == PAPER_INITIAL_SPEED
-    assert (s['mass'], s['amplitude']) == (1.0, 1.0)
+    assert s.initial_speed == 0.01 == PAPER_INITIAL_SPEED
+    assert (s.mass, s.amplitude) == (1.0, 1.0)
     assert s.steps_per_period == 1000
     for spec in SIM_PARAMETERS.values():
         if spec.kind == 'float':
@@ -40,13 +40,13 @@ def test_defaults_are_the_papers_and_the_rig_dimensions():
     ('/', ''), ('', ''), ('/rig2', 'rig2/'), ('/a/b', 'a/b/'), ('/rig2/', 'rig2/')])
 def test_frame_prefix_follows_the_namespace(namespace, prefix):
     assert default_frame_prefix(namespace) == prefix
-    assert SimSettings({'frame_prefix': prefix})['frame_prefix'] == prefix
+    assert SimSettings(frame_prefix=prefix).frame_prefix == prefix
 
 
 def test_covariances_and_frame_prefix_defaults():
     s = SimSettings()
-    assert (s['pose_covariance'], s['twist_covariance'], s['frame_prefix']) == (1e-9, 1e-9, '')
-    assert SimSettings().replace(pose_covariance=1e-300)['pose_covariance'] == 1e-300
+    assert (s.pose_covariance, s.twist_covariance, s.frame_prefix) == (1e-9, 1e-9, '')
+    assert SimSettings().replace(pose_covariance=1e-300).pose_covariance == 1e-300
     assert SIM_PARAMETERS['frame_prefix'].read_only and SIM_PARAMETERS['publish_clock'].read_only
 
 
@@ -77,11 +77,11 @@ def test_bad_values_raise_one_clear_line(name, value, words):
 
 def test_integers_are_accepted_as_floats_and_lower_bounds_follow_the_constants():
     s = SimSettings().replace(re_f=100, publish_rate_hz=250)
-    assert s['re_f'] == 100.0 and isinstance(s['re_f'], float)
-    assert SimSettings().replace(c_l_i=0.0)['c_l_i'] == 0.0     # inclusive lower bound
+    assert s.re_f == 100.0 and isinstance(s.re_f, float)
+    assert SimSettings().replace(c_l_i=0.0).c_l_i == 0.0     # inclusive lower bound
     assert SimSettings().replace(dt=0.002).steps_per_period == 500
     # A light plate is fine with a finer step:
-    assert SimSettings().replace(dt=2e-4, mass=1e-3)['mass'] == 1e-3
+    assert SimSettings().replace(dt=2e-4, mass=1e-3).mass == 1e-3
 
 
 # --- pacing ---------------------------------------------------------------------------------
@@ -143,13 +143,13 @@ def test_fixed_steps_match_solve_ivp_through_re_f_and_amplitude_changes():
     advance_to(rig, 1300)
     record()
     assert not rig.request(settings.replace(re_f=300.0, amplitude=0.5))  # waits
-    assert rig.pending_amplitude == 0.5 and rig.effective['amplitude'] == 1.0
+    assert rig.pending_amplitude == 0.5 and rig.effective.amplitude == 1.0
     advance_to(rig, 1999)
     record()
-    assert rig.effective['amplitude'] == 1.0
+    assert rig.effective.amplitude == 1.0
     events = advance_to(rig, 2000)
     assert [(e.kind, e.steps, e.stamp_ns) for e in events] == [('amplitude', 2000, 2 * 10**9)]
-    assert rig.effective['amplitude'] == 0.5 and rig.pending_amplitude is None
+    assert rig.effective.amplitude == 0.5 and rig.pending_amplitude is None
     assert abs(rig.sample().position_m[1]) < 1e-15          # heave continuous: y = 0 there
     advance_to(rig, 3500)
     record()

@@ -61,7 +61,9 @@ class RigProbe:
                      m.wrench.force.x, m.wrench.force.z)), stream)
         sub(Clock, '/clock', lambda m: self.clock.append((time.time(), ns_of(m.clock))),
             stream)
-        sub(DiagnosticArray, f'{self.ns}/diagnostics', self._on_diagnostics, 10)
+        # (Absolute /diagnostics for every rig: this rig's status is the one whose hardware_id
+        # is its node's full name.)
+        sub(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
         sub(ParameterEvent, f'{self.ns}/rig/parameters', self._on_parameters, latched)
         self.fqn = f'{self.ns}/flapping_sim'
         self.params = AsyncParameterClient(self.node, self.fqn)
@@ -80,7 +82,11 @@ class RigProbe:
                           m.header.frame_id, m.child_frame_id))
 
     def _on_diagnostics(self, m):
-        status = m.status[0]
+        mine = [s for s in m.status if s.hardware_id == self.fqn]
+        if not mine:
+            return
+        status = mine[0]
+        assert status.name == f'{self.fqn}: rig', status.name
         self.diagnostics.append((ns_of(m.header.stamp), status.level, status.message,
                                  {kv.key: kv.value for kv in status.values}))
 

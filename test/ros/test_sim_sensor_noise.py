@@ -63,9 +63,9 @@ def contract_draws(seed, steps):
 # --- ROS-free ---------------------------------------------------------------------------------
 def test_noise_parameters_are_checked():
     s = SimSettings()
-    assert (s['force_noise_std'], s['force_bias'], s['noise_seed']) == (0.0, 0.0, 0.0)
+    assert (s.force_noise_std, s.force_bias, s.noise_seed) == (0.0, 0.0, 0.0)
     ok = s.replace(force_noise_std=0.5, force_bias=-0.1, noise_seed=7)
-    assert (ok['force_noise_std'], ok['force_bias'], ok['noise_seed']) == (0.5, -0.1, 7.0)
+    assert (ok.force_noise_std, ok.force_bias, ok.noise_seed) == (0.5, -0.1, 7.0)
     for name, value, words in (('force_noise_std', -0.01, 'out of range'),
                                ('force_noise_std', math.nan, 'finite'),
                                ('force_bias', math.inf, 'finite'),
@@ -250,7 +250,7 @@ def _noise_free_settings(bag):
     kept = ('re_f', 'amplitude', 'mass', 'initial_speed', 'dt', 'chord', 'span', 'frequency',
             'density', 'alpha_s', 'delta_s', 'c_l_i', 'c_d_0_ft', 'c_d_0_sf', 'c_d_i', 'c_l_pi4',
             'c_d_pi2_hr', 'c_d_pi2_lr')
-    return SimSettings({name: first[name] for name in kept})
+    return SimSettings.from_mapping({name: first[name] for name in kept})
 
 
 def _noise_off_stamp(bag):
