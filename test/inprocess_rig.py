@@ -24,8 +24,10 @@ QOS = {'history': 'unknown', 'depth': 0, 'reliability': 'reliable', 'durability'
        'liveliness_lease_duration': {'sec': 9223372036, 'nsec': 854775807},
        'avoid_ros_namespace_conventions': False}
 TOPICS = (('odom', 'nav_msgs/msg/Odometry'),
-          ('rig/parameters', 'rcl_interfaces/msg/ParameterEvent'),
-          ('diagnostics', 'diagnostic_msgs/msg/DiagnosticArray'))
+          ('rig/parameters', 'rcl_interfaces/msg/ParameterEvent'))
+DIAGNOSTICS_TYPE = 'diagnostic_msgs/msg/DiagnosticArray'
+#: Where the rig publishes its diagnostics now (absolute, every rig's) ...
+DIAGNOSTICS_TOPIC = '/diagnostics'
 
 
 @dataclasses.dataclass
@@ -43,14 +45,25 @@ class Stretch:
     samples: int = 0                 # published (and recorded) samples inside it
 
 
-def open_bag(path, namespace=''):
-    """A BagWriter with the rig's odom, rig/parameters and diagnostics topics."""
-    writer = BagWriter(path)
-    for suffix, type_name in TOPICS:
-        encoding, text = message_definition(type_name)
-        writer.add_topic(TopicInfo(f'{namespace}/{suffix}', type_name, [QOS], '', encoding,
-                                   text))
+def legacy_diagnostics_topic(namespace):
+    """... and where it published them before: relative, ``<namespace>/diagnostics``."""
+    return f'{namespace}/diagnostics'
+
+
+def add_rig_topics(writer, namespace='', diagnostics=DIAGNOSTICS_TOPIC):
+    """Add one rig's odom and rig/parameters topics (in ``namespace``) and the diagnostics
+    topic (if the bag does not have it yet)."""
+    topics = [(f'{namespace}/{suffix}', type_name) for suffix, type_name in TOPICS]
+    for name, type_name in topics + [(diagnostics, DIAGNOSTICS_TYPE)]:
+        if name not in writer.topics:
+            encoding, text = message_definition(type_name)
+            writer.add_topic(TopicInfo(name, type_name, [QOS], '', encoding, text))
     return writer
+
+
+def open_bag(path, namespace='', diagnostics=DIAGNOSTICS_TOPIC):
+    """A BagWriter with the rig's odom, rig/parameters and diagnostics topics."""
+    return add_rig_topics(BagWriter(path), namespace, diagnostics)
 
 
 def _set_stamp(stamp, ns):
@@ -61,8 +74,10 @@ class InProcessRig:
     """One run of the rig (one node start), publishing into ``writer`` (see module doc)."""
 
     def __init__(self, writer, values, wall_s=0.0, node='/flapping_sim', namespace='',
-                 run=1, truth=None, diagnostics_keys=True, real_time_factor=20.0):
+                 run=1, truth=None, diagnostics_keys=True, real_time_factor=20.0,
+                 diagnostics=DIAGNOSTICS_TOPIC):
         self.writer, self.node, self.namespace, self.run = writer, node, namespace, run
+        self.diagnostics_topic = diagnostics
         self.settings = SimSettings.from_mapping(values)
         self.rig = LiveRig(self.settings)
         self.wall_s = wall_s                 # model wall clock [s] at the current step
@@ -79,10 +94,11 @@ class InProcessRig:
     def _log_ns(self):
         return EPOCH_NS + int(round(self.wall_s * 1e9))
 
-    def _write(self, suffix, message, extra_ns=0):
+    def _write(self, suffix, message, extra_ns=0, topic=None):
         from rclpy.serialization import serialize_message
         log = self._log_ns() + extra_ns
-        self.writer.write(f'{self.namespace}/{suffix}', serialize_message(message), log, log)
+        self.writer.write(topic or f'{self.namespace}/{suffix}', serialize_message(message),
+                          log, log)
 
     def _publish_parameters(self, stamp_ns):
         from rcl_interfaces.msg import ParameterEvent
@@ -102,7 +118,7 @@ class InProcessRig:
                                   values=values)
         array = DiagnosticArray(status=[status])
         _set_stamp(array.header.stamp, self.rig.stamp_ns())
-        self._write('diagnostics', array, extra_ns=1000)
+        self._write(None, array, extra_ns=1000, topic=self.diagnostics_topic)
         self._last_diag = self.rig.stamp_ns() * 1e-9
 
     def _publish_sample(self):
@@ -126,7 +142,7 @@ class InProcessRig:
         if self.truth and self.truth[-1].run == self.run and self.truth[-1].end_s is None:
             self.truth[-1].end_s = now
         at_stroke_start = self.rig.steps % self.rig.steps_per_period == 0
-        self.truth.append(Stretch(self.run, now, e['mass'], e['amplitude'], e['re_f'], cause,
+        self.truth.append(Stretch(self.run, now, e.mass, e.amplitude, e.re_f, cause,
                                   self.rig.sample().vx if at_stroke_start else None))
 
     def _note_stroke_start(self):

@@ -1,10 +1,15 @@
 """The rigs in a bag, decoded into one RigTrace per run (no ROS import).
 
 Reads each rig's ``odom`` (motion), ``rig/parameters`` (the complete parameter set, stamped with
-the simulation time it took effect) and ``diagnostics`` (the rig's own count of skipped publish
+the simulation time it took effect) and its diagnostics (the rig's own count of skipped publish
 stamps, ``missing_stamps``), keeps who published each message (``publisher_gid`` when the
 recorder stored it, the ``node`` field of the events) and when it arrived (log time), and
 splits them into runs (see :mod:`flapping_ros.recording.runs`).
+
+Diagnostics: every rig publishes on the absolute ``/diagnostics``, and a status belongs to the
+rig whose node full name is its ``hardware_id`` (the ``node`` of that rig's rig/parameters
+events). Bags recorded before that change hold each rig's diagnostics on ``<namespace>/
+diagnostics``; a status whose hardware_id names no rig's node goes by that topic's namespace.
 """
 import dataclasses
 
@@ -13,6 +18,7 @@ import numpy as np
 from flapping_ros.model.constants import CONSTANT_SPECS, AeroConstants
 from flapping_ros.model.scaling import RigDimensions
 from flapping_ros.recording.runs import NodeNotInRig, build_runs
+from flapping_ros.rig.diagnostics import rig_of_status
 from flapping_ros.util.errors import FlappingInputError
 
 ODOM_TYPE = 'nav_msgs/msg/Odometry'
@@ -126,23 +132,33 @@ def find_rigs(bag):
     return rigs
 
 
-def _diagnostics_topics(bag, rigs):
-    found = {}
-    for t in bag.topics.values():
-        if t.type == DIAGNOSTICS_TYPE and t.name.endswith('/' + DIAGNOSTICS_SUFFIX):
-            ns = _namespace(t.name, DIAGNOSTICS_SUFFIX)
-            if ns in rigs and t.definition:
-                found[t.name] = ns
+def _diagnostics_topics(bag):
+    """The decodable DiagnosticArray topics: {topic: the namespace its name implies}."""
+    return {t.name: _namespace(t.name, DIAGNOSTICS_SUFFIX) for t in bag.topics.values()
+            if t.type == DIAGNOSTICS_TYPE and t.definition
+            and (t.name == '/' + DIAGNOSTICS_SUFFIX or t.name.endswith('/' + DIAGNOSTICS_SUFFIX))}
+
+
+def _rig_statuses(decoded):
+    """[(node full name, {key: value})] of the rig statuses in a DiagnosticArray."""
+    found = []
+    for status in decoded['status']:
+        node = rig_of_status(status['name'], status['hardware_id'])
+        if node is not None:
+            found.append((node, {kv['key']: kv['value'] for kv in status['values']
+                                 if kv['key'] in DIAGNOSTICS_KEYS}))
     return found
 
 
-def _rig_status(decoded):
-    """(node, {key: value}) of the rig's status in a DiagnosticArray, or None."""
-    for status in decoded['status']:
-        if status['name'].endswith(': rig'):
-            values = {kv['key']: kv['value'] for kv in status['values']
-                      if kv['key'] in DIAGNOSTICS_KEYS}
-            return status['hardware_id'], values
+def _rig_of_diagnostics(node, topic_namespace, rig_nodes):
+    """The namespace of the rig a status belongs to: the rig whose rig/parameters node is the
+    status's hardware_id; else, on ``<ns>/diagnostics`` (a bag from before /diagnostics), the
+    rig of that namespace; or None (another node's status on /diagnostics)."""
+    owners = [ns for ns, nodes in rig_nodes.items() if node in nodes]
+    if owners:
+        return topic_namespace if topic_namespace in owners else owners[0]
+    if topic_namespace != '/' and topic_namespace in rig_nodes:   # <ns>/diagnostics: old bag
+        return topic_namespace
     return None
 
 
@@ -173,12 +189,12 @@ def read_rig_traces(bag, progress=None, node=None):
             decoders[topic] = _decoder_for(bag, topic)
         wanted[odom] = ('odom', namespace)
         wanted[params] = ('params', namespace)
-    for topic, namespace in _diagnostics_topics(bag, rigs).items():
+    for topic, namespace in _diagnostics_topics(bag).items():
         decoders[topic] = _decoder_for(bag, topic)
         wanted[topic] = ('diagnostics', namespace)
     samples = {ns: {} for ns in rigs}
     events = {ns: [] for ns in rigs}
-    diagnostics = {ns: [] for ns in rigs}
+    statuses = []   # (topic namespace, log time [s], stamp [s], values, node)
     total = sum(bag.topics[t].message_count for t in wanted) or 1
     done = 0
     for message in bag.messages(list(wanted), in_log_time_order=True):
@@ -202,14 +218,19 @@ def read_rig_traces(bag, progress=None, node=None):
             events[namespace].append((message.log_time * 1e-9, _stamp(decoded, 'stamp'),
                                       values, decoded['node'], gid))
         else:
-            status = _rig_status(decoded)
-            if status is not None and status[1]:
-                diagnostics[namespace].append((message.log_time * 1e-9,
-                                               _stamp(decoded, 'header.stamp'), status[1],
-                                               status[0]))
+            for status_node, values in _rig_statuses(decoded):
+                if values:
+                    statuses.append((namespace, message.log_time * 1e-9,
+                                     _stamp(decoded, 'header.stamp'), values, status_node))
         done += 1
         if progress is not None and done % 20000 == 0:
             progress(f'decoded {done} of {total} rig messages')
+    rig_nodes = {ns: {e[3] for e in found} for ns, found in events.items()}
+    diagnostics = {ns: [] for ns in rigs}
+    for topic_namespace, log, stamp, values, status_node in statuses:
+        owner = _rig_of_diagnostics(status_node, topic_namespace, rig_nodes)
+        if owner is not None:
+            diagnostics[owner].append((log, stamp, values, status_node))
     traces, absent = [], None
     for namespace, (odom, _) in rigs.items():
         rows = {gid: np.array(found, dtype=float).reshape(-1, 6)

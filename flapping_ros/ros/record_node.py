@@ -1,9 +1,11 @@
 """Record the rig's topics into a rosbag2-compatible MCAP bag (``ros2 run flapping_ros record``).
 
 By default it records, relative to its namespace, what the rig publishes: ``odom``,
-``wrench/lift``, ``wrench/drag``, ``wrench/aero``, ``diagnostics``, ``rig/parameters`` (every
-parameter set in force, so the bag alone knows M, A, Re_f, the rig's size and the nine
-constants at every instant) and ``/clock``. Any topics can be given instead, or ``-a`` for all.
+``wrench/lift``, ``wrench/drag``, ``wrench/aero``, ``rig/parameters`` (every parameter set in
+force, so the bag alone knows M, A, Re_f, the rig's size and the nine constants at every
+instant), and the absolute ``/diagnostics`` (every rig's: a status belongs to the rig whose
+node full name is its ``hardware_id``) and ``/clock``. Any topics can be given instead, or
+``-a`` for all.
 
 Each topic is subscribed as soon as a publisher appears, with the QoS its publishers offer
 (rosbag2's rule), taking serialized messages straight from the middleware; the publishers'
@@ -20,11 +22,12 @@ import os
 import sys
 import time
 
+from flapping_ros.rig.diagnostics import MISSING_STAMPS_KEY, rig_of_status, status_name
 from flapping_ros.ros.rcl_take import SEQUENCE_UNSUPPORTED, TakeUnavailable
 from flapping_ros.ros.runtime import StopRequest, init_context, own_arguments, stop_on_signals
 from flapping_ros.util.errors import FlappingInputError
 
-DEFAULT_TOPICS = ('odom', 'wrench/lift', 'wrench/drag', 'wrench/aero', 'diagnostics',
+DEFAULT_TOPICS = ('odom', 'wrench/lift', 'wrench/drag', 'wrench/aero', '/diagnostics',
                   'rig/parameters', '/clock')
 WAIT_TIMEOUT_NS = 50_000_000
 #: Most messages taken from one topic before looking at the others again.
@@ -33,7 +36,7 @@ DRAIN_LIMIT = 1000
 FINAL_DRAIN_SECONDS = 5.0
 DIAGNOSTICS_TYPE = 'diagnostic_msgs/msg/DiagnosticArray'
 #: The rig's diagnostics key counting the publish-grid stamps it skipped (sim_node).
-RIG_MISSING_KEY = 'missing_stamps'
+RIG_MISSING_KEY = MISSING_STAMPS_KEY
 
 
 def build_parser(prog='record'):
@@ -155,7 +158,7 @@ class Recorder:
         self.stop_requested = False
         self.first_message = None
         self.write_error = None
-        self.rigs = {}                  # diagnostics status name -> {key: value}
+        self.rigs = {}                  # rig (hardware_id: node full name) -> {key: value}
         self._wait_set = None
         self._wait_size = -1
         self._definitions = {}
@@ -296,9 +299,10 @@ class Recorder:
         except Exception:  # noqa: BLE001 - a malformed message is recorded, just not read
             return
         for status in message.status:
+            rig = rig_of_status(status.name, status.hardware_id)
             values = {kv.key: kv.value for kv in status.values}
-            if RIG_MISSING_KEY in values:
-                self.rigs[status.name] = values
+            if rig is not None and RIG_MISSING_KEY in values:
+                self.rigs[rig] = values
 
     def poll(self, timeout_ns=WAIT_TIMEOUT_NS):
         """Wait up to ``timeout_ns`` for messages and write those that have arrived (at most
@@ -394,7 +398,8 @@ class Recorder:
             lines.append(f'  received but not in the bag (write error): '
                          f'{received - writer.message_count} messages')
         for name, values in sorted(self.rigs.items()):
-            line = f'  {name}: missing stamps (counted by the rig): {values[RIG_MISSING_KEY]}'
+            line = (f'  {status_name(name)}: missing stamps (counted by the rig): '
+                    f'{values[RIG_MISSING_KEY]}')
             gap_from, gap_to = values.get('last_gap_from'), values.get('last_gap_to')
             if gap_from not in (None, 'none') and gap_to not in (None, 'none'):
                 line += f' (last gap after t = {gap_from} s, up to t = {gap_to} s)'

@@ -42,17 +42,20 @@ def test_report_gives_each_rigs_missing_stamps(launch, tmp_path, ros_domain):
             assert time.monotonic() < deadline, recorder.output
             time.sleep(0.02)
 
-        def status(name, **values):
-            return DiagnosticStatus(name=name, hardware_id=name, values=[
+        def status(node, part='rig', **values):
+            return DiagnosticStatus(name=f'{node}: {part}', hardware_id=node, values=[
                 KeyValue(key=k, value=str(v)) for k, v in values.items()])
 
+        # Both rigs on the one /diagnostics: each is the rig of its hardware_id; a status of
+        # another part of the same hardware (not ': rig') is not the rig's count.
         sent = [
-            [status('/a/flapping_sim: rig', missing_stamps=0, last_gap_from='none',
-                    last_gap_to='none'), status('/old: rig', keeping_up='true')],
-            [status('/a/flapping_sim: rig', missing_stamps=37, last_gap_from=1.25,
+            [status('/a/flapping_sim', missing_stamps=0, last_gap_from='none',
+                    last_gap_to='none'), status('/old', keeping_up='true')],
+            [status('/b/flapping_sim', missing_stamps=0, last_gap_from='none',
+                    last_gap_to='none'),
+             status('/a/flapping_sim', missing_stamps=37, last_gap_from=1.25,
                     last_gap_to=1.288)],
-            [status('/b/flapping_sim: rig', missing_stamps=0, last_gap_from='none',
-                    last_gap_to='none')],
+            [status('/b/flapping_sim', 'motor', missing_stamps=99)],
         ]
         for statuses in sent:
             publisher.publish(DiagnosticArray(status=statuses))

@@ -52,7 +52,7 @@ RIG_ARGS = ['-p', 'real_time_factor:=5.0', '-p', 'publish_rate_hz:=250.0', '-p',
 SIM_SECONDS = 30.0        # at least this long, and at least RECORDED after both recorders match
 RECORDED = 24.0
 NOISE_OFF_BEFORE_END = 4.0   # /b: force_noise_std -> 0 this long (sim time) before the end
-TOPICS = ('odom', 'wrench/lift', 'wrench/drag', 'wrench/aero', 'rig/parameters', 'diagnostics')
+TOPICS = ('odom', 'wrench/lift', 'wrench/drag', 'wrench/aero', 'rig/parameters', '/diagnostics')
 
 
 def contract_draws(seed, steps):
@@ -119,14 +119,17 @@ class Follower:
         self.executor.add_node(self.node)
         self.sim_time = {'/a': -1.0, '/b': -1.0}
         self.diagnostics = {}
-        for ns in self.sim_time:
-            self.node.create_subscription(DiagnosticArray, f'{ns}/diagnostics',
-                                          lambda m, ns=ns: self._on(ns, m), 10)
+        # Both rigs report on the absolute /diagnostics; each status names its rig by
+        # hardware_id (the node's full name).
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on, 10)
 
-    def _on(self, ns, message):
+    def _on(self, message):
         stamp = message.header.stamp
-        self.sim_time[ns] = max(self.sim_time[ns], stamp.sec + stamp.nanosec * 1e-9)
-        self.diagnostics[ns] = {kv.key: kv.value for kv in message.status[0].values}
+        for status in message.status:
+            ns = status.hardware_id.rsplit('/', 1)[0]
+            if ns in self.sim_time and status.hardware_id == f'{ns}/flapping_sim':
+                self.sim_time[ns] = max(self.sim_time[ns], stamp.sec + stamp.nanosec * 1e-9)
+                self.diagnostics[ns] = {kv.key: kv.value for kv in status.values}
 
     def wait_sim_time(self, seconds, timeout=60.0):
         deadline = time.monotonic() + timeout
@@ -157,8 +160,9 @@ class Follower:
         self.context.try_shutdown()
 
 
-def _read_bag(path):
-    """{topic suffix: {stamp_ns: fields}} and the rig/parameters events, read by rosbags."""
+def _read_bag(path, ns):
+    """{topic suffix: {stamp_ns: fields}} and the rig/parameters events, read by rosbags
+    (diagnostics: the statuses of the rig in ``ns``, by hardware_id)."""
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
 
@@ -174,7 +178,9 @@ def _read_bag(path):
                 out['events'].append((msg.stamp.sec * 10**9 + msg.stamp.nanosec, values))
                 continue
             if kind == 'diagnostics':
-                out['diagnostics'].append({kv.key: kv.value for kv in msg.status[0].values})
+                out['diagnostics'].extend(
+                    {kv.key: kv.value for kv in status.values} for status in msg.status
+                    if status.hardware_id == f'{ns}/flapping_sim')
                 continue
             stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
             if kind == 'odom':
@@ -236,7 +242,7 @@ def _run(root):
             process.wait(30)
         return {'root': root, 'refused': refused, 'accepted': accepted, 'alive': alive,
                 'diagnostics': diagnostics, 'sim_output': {n: p.output for n, p in sims.items()},
-                'bags': {ns: _read_bag(root / ns[1:]) for ns in ('/a', '/b')}}
+                'bags': {ns: _read_bag(root / ns[1:], ns) for ns in ('/a', '/b')}}
     except AssertionError as error:
         raise with_process_tails(error, started) from None
     finally:
