@@ -23,7 +23,8 @@ FREQUENCY = 4.0
 
 
 def _config_file():
-    here = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'config', 'sim.yaml')
+    here = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', '..', 'config',
+                        'sim.yaml')   # (flapping_ros/ros/demo.py -> the checkout's config/)
     if os.path.exists(here):
         return os.path.normpath(here)
     from ament_index_python.packages import get_package_share_directory
