@@ -2,14 +2,13 @@
 import itertools
 import os
 import random
-import re
-import signal
 import subprocess
 import sys
-import threading
 import time
 
 import pytest
+
+from flapping_ros.ros import processes
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 #: The Fast DDS profile every process of the tests uses: shared memory and UDP on 127.0.0.1.
@@ -50,81 +49,23 @@ def next_domain_id():
     return 1 + next(_domains) % 100
 
 
-class ManagedProcess:
-    """A child process whose combined output is collected line by line, for event waits."""
-
-    def __init__(self, cmd, env, cwd=None):
-        self.cmd = cmd
-        self.proc = subprocess.Popen(cmd, env=env, cwd=cwd, stdout=subprocess.PIPE,
-                                     stderr=subprocess.STDOUT, text=True,
-                                     start_new_session=True)
-        self.pid = self.proc.pid
-        self.lines = []
-        self._cond = threading.Condition()
-        self._reader = threading.Thread(target=self._read, daemon=True)
-        self._reader.start()
-
-    def _read(self):
-        for line in self.proc.stdout:
-            with self._cond:
-                self.lines.append(line.rstrip('\n'))
-                self._cond.notify_all()
-        with self._cond:
-            self._cond.notify_all()
-
-    @property
-    def output(self):
-        with self._cond:
-            return '\n'.join(self.lines)
+class ManagedProcess(processes.ManagedProcess):
+    """The package's managed child process (flapping_ros.ros.processes, also the demo's); a
+    wait that times out fails the test."""
 
     def wait_for(self, pattern, timeout=20.0):
         """Block until a line matches ``pattern`` (regex); returns the match or fails the test."""
-        regex = re.compile(pattern)
-        deadline = time.monotonic() + timeout
-        seen = 0
-        with self._cond:
-            while True:
-                for line in self.lines[seen:]:
-                    match = regex.search(line)
-                    if match:
-                        return match
-                seen = len(self.lines)
-                remaining = deadline - time.monotonic()
-                if remaining <= 0 or (self.proc.poll() is not None and not self._reader.is_alive()):
-                    pytest.fail(f'{pattern!r} not seen from {self.cmd} within {timeout}s; '
-                                f'output:\n{chr(10).join(self.lines[-40:])}')
-                self._cond.wait(min(remaining, 0.5))
-
-    def signal(self, sig):
-        if self.proc.poll() is None:
-            os.kill(self.pid, sig)
+        try:
+            return super().wait_for(pattern, timeout)
+        except processes.ProcessWaitTimeout as error:
+            pytest.fail(str(error))
 
     def wait(self, timeout):
         """Wait for exit; returns the exit code (fails the test on timeout)."""
         try:
-            code = self.proc.wait(timeout)
-        except subprocess.TimeoutExpired:
-            pytest.fail(f'{self.cmd} did not exit within {timeout}s')
-        self._reader.join(timeout=5)
-        return code
-
-    def kill(self):
-        """Terminate the process (and its process group) by pid, escalating to SIGKILL."""
-        if self.proc.poll() is None:
-            try:
-                os.killpg(self.pid, signal.SIGTERM)
-            except ProcessLookupError:
-                pass
-            try:
-                self.proc.wait(5)
-            except subprocess.TimeoutExpired:
-                os.killpg(self.pid, signal.SIGKILL)
-                self.proc.wait(5)
-        else:
-            try:  # children left in the group
-                os.killpg(self.pid, signal.SIGKILL)
-            except (ProcessLookupError, PermissionError):
-                pass
+            return super().wait(timeout)
+        except processes.ProcessWaitTimeout as error:
+            pytest.fail(str(error))
 
 
 @pytest.fixture

@@ -12,6 +12,8 @@ import time
 
 from conftest import ManagedProcess, next_domain_id, venv_bin, with_process_tails
 
+from flapping_ros.ros.operator import OperatorTimeout, ParameterRefused, RigOperator
+
 RTF = 20.0
 SCHEDULE = [(10.0, 0.0), (1e4, 15.0), (300.0, 75.0)]    # (re_f, from t' = sim seconds)
 END = 105.0
@@ -19,61 +21,12 @@ KILL_AT = 45.0
 FAST_TOPICS = ('/odom', '/wrench/lift', '/wrench/drag', '/wrench/aero', '/clock')
 
 
-class Driver:
-    """An rclpy node in this process: follows the rig's time, sets the rig's parameters.
-
-    The time comes from the header stamps of the rig's diagnostics (20 Hz here), which costs
-    this process nothing next to taking the 1 kHz /clock.
-    """
-
-    def __init__(self, domain):
-        import rclpy
-        from diagnostic_msgs.msg import DiagnosticArray
-        from rclpy.executors import SingleThreadedExecutor
-
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain)
-        self.node = rclpy.create_node('test_driver', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.sim_time = -1.0
-        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
-
-    def _on_diagnostics(self, message):
-        stamp = message.header.stamp
-        self.sim_time = max(self.sim_time, stamp.sec + stamp.nanosec * 1e-9)
-
-    def wait_sim_time(self, seconds, timeout=90.0):
-        deadline = time.monotonic() + timeout
-        while self.sim_time < seconds:
-            assert time.monotonic() < deadline, f'sim time stuck at {self.sim_time}'
-            self.executor.spin_once(timeout_sec=0.05)
-
-    def connect(self, timeout=30.0):
-        """Find the rig's parameter service (discovery takes a while: do it before timing)."""
-        from rcl_interfaces.srv import SetParameters
-
-        self.client = self.node.create_client(SetParameters, '/flapping_sim/set_parameters')
-        deadline = time.monotonic() + timeout
-        while not self.client.service_is_ready():
-            assert time.monotonic() < deadline, 'no /flapping_sim/set_parameters service'
-            self.executor.spin_once(timeout_sec=0.05)
-
-    def set_parameter(self, name, value, timeout=20.0):
-        """``ros2 param set /flapping_sim name value``, waiting for the answer."""
-        from rcl_interfaces.srv import SetParameters
-        from rclpy.parameter import Parameter
-
-        future = self.client.call_async(SetParameters.Request(
-            parameters=[Parameter(name, value=value).to_parameter_msg()]))
-        self.executor.spin_until_future_complete(future, timeout_sec=timeout)
-        result = future.result()
-        assert result is not None and result.results[0].successful, result
-
-    def close(self):
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.context.try_shutdown()
+#: The tests' driver is the package's operator (flapping_ros.ros.operator, also the demo's):
+#: an rclpy node in this process that follows the rig's time from the header stamps of its
+#: diagnostics (20 Hz here, cheap next to the 1 kHz /clock) and sets its parameters.
+Driver = RigOperator
+#: What the driver raises when the rig does not get there (re-raised with the processes' tails).
+DRIVER_ERRORS = (AssertionError, OperatorTimeout, ParameterRefused)
 
 
 def child_env(domain):
@@ -136,7 +89,7 @@ def _run(root):
         killed.wait(10)
         return {'root': root, 'full': root / 'full', 'killed': root / 'killed',
                 'kill_ns': kill_ns, 'recorder': recorder.output, 'sim': sim.output}
-    except AssertionError as error:
+    except DRIVER_ERRORS as error:
         raise with_process_tails(error, started) from None
     finally:
         driver.close()

@@ -61,7 +61,7 @@ def restarted_live(tmp_path_factory):
         recorder.signal(signal.SIGTERM)
         assert recorder.wait(30) == 0, recorder.output
         return root / 'bag'
-    except AssertionError as error:
+    except rig_live.DRIVER_ERRORS as error:
         raise with_process_tails(error, started) from None
     finally:
         driver.close()
