@@ -30,14 +30,19 @@ class ManagedProcess:
         Its working directory.
     echo : str, optional
         Print every output line as ``  [echo] line`` (the demo); None: silent.
+    stdin : optional
+        The child's stdin, as for ``subprocess.Popen`` (``subprocess.PIPE`` to send it
+        commands through ``proc.stdin``); default: inherited.
     """
 
-    def __init__(self, cmd, env, cwd=None, echo=None):
+    echo = None
+
+    def __init__(self, cmd, env, cwd=None, echo=None, stdin=None):
         self.cmd = [str(c) for c in cmd]
         self.echo = echo
-        self.proc = subprocess.Popen(self.cmd, env=env, cwd=cwd, stdout=subprocess.PIPE,
-                                     stderr=subprocess.STDOUT, text=True,
-                                     start_new_session=True)
+        self.proc = subprocess.Popen(self.cmd, env=env, cwd=cwd, stdin=stdin,
+                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                     text=True, start_new_session=True)
         self.pid = self.proc.pid
         self.lines = []
         self._cond = threading.Condition()

@@ -12,7 +12,6 @@ import re
 import signal
 import subprocess
 import sys
-import threading
 
 import pytest
 from conftest import ManagedProcess, venv_bin
@@ -24,15 +23,7 @@ class _Driven(ManagedProcess):
     """A ManagedProcess with its stdin open for commands."""
 
     def __init__(self, cmd, env):
-        self.cmd = cmd
-        self.proc = subprocess.Popen(cmd, env=env, stdin=subprocess.PIPE,
-                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                     text=True, start_new_session=True)
-        self.pid = self.proc.pid
-        self.lines = []
-        self._cond = threading.Condition()
-        self._reader = threading.Thread(target=self._read, daemon=True)
-        self._reader.start()
+        super().__init__(cmd, env, stdin=subprocess.PIPE)
 
 
 @pytest.fixture
