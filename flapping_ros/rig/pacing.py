@@ -15,6 +15,11 @@ from there at wall x RTF (the rig's clock stood still for the dropped stretch, a
 stamp is skipped). Nothing slows down silently.
 """
 
+import dataclasses
+import time
+
+from flapping_ros.rig.diagnostics import KeepingUpWindow
+
 #: Largest backlog [s of wall time] that is caught up rather than dropped (the node's
 #: ``catch_up_limit``). The node's stream history depth is sized from it (see sim_node).
 CATCH_UP_LIMIT = 1.0
@@ -111,3 +116,110 @@ class TickGrid:
     def skip_to(self, wall):
         """Skip every tick due by ``wall`` (while paused: no ticks)."""
         self.k = int((wall - self.origin) / self.period) + 1
+
+
+#: Share of each publish period the physics may use; the rest is for publishing and services.
+STEP_BUDGET_FRACTION = 0.85
+
+
+@dataclasses.dataclass(frozen=True)
+class Tick:
+    """What one call of :meth:`Pacer.tick` did.
+
+    ``sample``: the state to publish now (a PlateSample) or None; ``events``: the RigEvents
+    that took effect on the way; ``dropped``: (lag [s wall], stamp [ns], steps) of a backlog
+    given up, or None; ``deadline``: the tick's deadline [s wall]; ``wait``: how long until it
+    is due [s] (0: go on at once).
+    """
+
+    sample: object
+    events: tuple
+    dropped: tuple | None
+    deadline: float
+    wait: float
+
+
+class Pacer:
+    """The pacing loop's decisions, ROS-free: which physics step each publish tick reaches,
+    what it publishes, and when a backlog is given up (see the module docstring).
+
+    Ticks lie on a :class:`TickGrid` of publish periods from the time base's anchor; tick k
+    advances the physics to the step due at its deadline (not at the moment the thread woke
+    up), so with an integer number of steps per tick the stamps are exactly evenly spaced. A
+    late tick is run as soon as possible, then the next, back to back, until the rig is on time
+    again; each publishes its state. At most a step budget (:data:`STEP_BUDGET_FRACTION` of a
+    period, from the measured cost of a step) is done per call; a tick whose step is not
+    reached yet is continued by the next call, and nothing is published before.
+
+    Parameters
+    ----------
+    rig : LiveRig
+        The physics (its ``effective`` settings give the publish rate).
+    wall : float
+        Now [s, monotonic]: the time base starts here at the rig's current step.
+    step_cost : float
+        Wall time of one physics step on this machine [s] (refined while running).
+    clock : callable
+        The wall clock [s] read after the physics of a tick (its backlog then is noted).
+    """
+
+    def __init__(self, rig, wall, step_cost, clock=time.monotonic):
+        settings = rig.effective
+        self.rig = rig
+        self._clock = clock
+        self.schedule = RealTimeSchedule(settings.frequency / settings.dt,
+                                         settings.real_time_factor, wall, rig.steps)
+        self.grid = TickGrid(wall, 1.0 / settings.publish_rate_hz)
+        self.window = KeepingUpWindow(wall, rig.steps)
+        self.step_cost = float(step_cost)
+        self.published_steps = -1          # the step of the last state handed out to publish
+
+    def reanchor(self, wall, new_window=True):
+        """The time base restarts at ``wall`` from the current step; the tick grid restarts
+        there too, its tick 0 publishing the current state if it is new."""
+        self.schedule.anchor(wall, self.rig.steps)
+        self.grid.restart(wall)
+        if new_window:
+            self.window = KeepingUpWindow(wall, self.rig.steps)
+
+    def new_window(self, wall):
+        """Open a new :class:`KeepingUpWindow` (after a diagnostics report); returns the old."""
+        old, self.window = self.window, KeepingUpWindow(wall, self.rig.steps)
+        return old
+
+    def tick(self, wall, paused=False):
+        """One step of the pacing loop at wall time ``wall`` [s]; returns a :class:`Tick`."""
+        rig, schedule, grid, window = self.rig, self.schedule, self.grid, self.window
+        sample, events, dropped = None, (), None
+        period = 1.0 / rig.effective.publish_rate_hz
+        grid.set_period(period)   # (a new rate: on from the last tick run)
+        deadline = grid.deadline
+        if deadline <= wall and paused:   # no ticks while paused
+            grid.skip_to(wall)
+        elif deadline <= wall:
+            window.late = max(window.late, wall - deadline)
+            lag = schedule.lag(wall, rig.steps)
+            if lag > schedule.max_lag:
+                dropped = (lag, rig.stamp_ns(), schedule.drop(wall, rig.steps))
+                self.reanchor(wall, new_window=False)
+                window.dropped += dropped[2]
+                window.note(lag)
+            else:
+                target = schedule.due(deadline)
+                todo = target - rig.steps
+                if todo > 0:
+                    budget = max(1, int(STEP_BUDGET_FRACTION * period / self.step_cost))
+                    n = min(todo, budget)
+                    started = time.perf_counter()
+                    events = tuple(rig.advance(n))
+                    if n >= 8:
+                        cost = (time.perf_counter() - started) / n
+                        self.step_cost = 0.8 * self.step_cost + 0.2 * cost
+                if rig.steps >= target:
+                    grid.k += 1
+                    if rig.steps > self.published_steps:
+                        sample = rig.sample()
+                        self.published_steps = rig.steps
+                        window.published += 1
+                window.note(schedule.lag(self._clock(), rig.steps))
+        return Tick(sample, events, dropped, deadline, 0.0 if deadline <= wall else deadline - wall)

@@ -50,13 +50,12 @@ from std_srvs.srv import SetBool, Trigger
 from flapping_ros.rig import pacing as realtime
 from flapping_ros.rig.diagnostics import (
     DIAGNOSTICS_TOPIC,
-    KeepingUpWindow,
     RigReport,
     format_value,
     rig_status,
 )
 from flapping_ros.rig.engine import LiveRig
-from flapping_ros.rig.pacing import RealTimeSchedule, TickGrid
+from flapping_ros.rig.pacing import Pacer
 from flapping_ros.rig.sensor_noise import measured_forces
 from flapping_ros.rig.settings import SIM_PARAMETERS
 from flapping_ros.ros.parameter_services import ParameterServices, guarded
@@ -85,8 +84,6 @@ from flapping_ros.util.command_line import OneLineArgumentParser, report_error
 from flapping_ros.util.errors import FlappingInputError
 
 NODE_NAME = 'flapping_sim'
-#: Share of each publish period the physics may use; the rest is for publishing and services.
-STEP_BUDGET_FRACTION = 0.85
 #: A backlog of up to this long [s of wall time] is caught up, every missed tick published in
 #: order; beyond it the backlog is dropped (the simulation time stands still, see realtime).
 CATCH_UP_LIMIT = realtime.CATCH_UP_LIMIT
@@ -149,12 +146,9 @@ class SimNode(Node):
         self._rig = LiveRig(requested)
         self._paused = False
         self._wall_offset = time.time() - time.monotonic()
-        self._schedule = RealTimeSchedule(requested.frequency / requested.dt,
-                                          requested.real_time_factor, time.monotonic())
-        self._step_cost = _measure_step_cost(requested)   # s per step, refined while running
-        self._window = KeepingUpWindow(time.monotonic(), 0)
-        self._grid = TickGrid(time.monotonic(), 1.0 / requested.publish_rate_hz)
-        self._published_steps = -1           # the step of the last published state
+        # The pacing decisions (ROS-free); the step cost is refined while running.
+        self._pacer = Pacer(self._rig, time.monotonic(), _measure_step_cost(requested))
+        self._schedule = self._pacer.schedule
         self._missing_stamps, self._last_gap = 0, None   # stamps never published, (from, to) ns
         self._gap_from = self._last_published_ns = None
         self._drops_unreported, self._next_drop_warning = 0, 0.0
@@ -389,13 +383,9 @@ class SimNode(Node):
     # until that state is published; only a backlog beyond CATCH_UP_LIMIT is given up, by
     # moving the time base (the rig's clock stands still, no stamp is skipped; counted as
     # dropped_sim_time and reported at once).
-    def _reanchor(self, now, new_window=True):
-        """(Under the lock.) The time base restarts at ``now`` from the current step; the
-        tick grid restarts there too, its tick 0 publishing the current state if it is new."""
-        self._schedule.anchor(now, self._rig.steps)
-        self._grid.restart(now)
-        if new_window:
-            self._window = KeepingUpWindow(now, self._rig.steps)
+    def _reanchor(self, now):
+        """(Under the lock.) The time base and the tick grid restart at ``now``."""
+        self._pacer.reanchor(now)
 
     def _run(self):
         """Run the publish ticks until stopped (see :meth:`_pace`)."""
@@ -410,65 +400,24 @@ class SimNode(Node):
             self._stop.set()
 
     def _pace(self):
-        """One step of the pacing loop; returns how long to wait before the next [s].
-
-        Ticks lie on a grid of publish periods from the time base's anchor; tick k advances the
-        physics to the step due at its deadline (not at the moment the thread woke up), so with
-        an integer number of steps per tick the stamps are exactly evenly spaced. A late tick
-        is run as soon as possible, then the next, back to back, until the rig is on time
-        again; each publishes its state. At most a step budget of physics is done per call (the
-        lock is released in between for parameter and service requests); a tick whose step is
-        not reached yet is continued by the next call, and nothing is published before.
-        """
-        sample, events, dropped = None, (), None
+        """One step of the pacing loop (:meth:`flapping_ros.rig.pacing.Pacer.tick` under the
+        lock, then publishing and reporting); returns how long to wait before the next [s]."""
         with self._lock:
             now = time.monotonic()
+            tick = self._pacer.tick(now, self._paused)
             effective = self._rig.effective
-            period = 1.0 / effective.publish_rate_hz
-            self._grid.set_period(period)   # (a new rate: on from the last tick run)
-            deadline = self._grid.deadline
-            if deadline <= now and self._paused:   # no ticks while paused
-                self._grid.skip_to(now)
-            elif deadline <= now:
-                rig = self._rig
-                self._window.late = max(self._window.late, now - deadline)
-                lag = self._schedule.lag(now, rig.steps)
-                if lag > self._schedule.max_lag:
-                    dropped = (lag, rig.stamp_ns(), self._schedule.drop(now, rig.steps))
-                    self._reanchor(now, new_window=False)
-                    self._window.dropped += dropped[2]
-                    self._window.note(lag)
-                else:
-                    target = self._schedule.due(deadline)
-                    todo = target - rig.steps
-                    if todo > 0:
-                        budget = max(1, int(STEP_BUDGET_FRACTION * period / self._step_cost))
-                        n = min(todo, budget)
-                        started = time.perf_counter()
-                        events = rig.advance(n)
-                        if n >= 8:
-                            cost = (time.perf_counter() - started) / n
-                            self._step_cost = 0.8 * self._step_cost + 0.2 * cost
-                    if rig.steps >= target:
-                        self._grid.k += 1
-                        if rig.steps > self._published_steps:
-                            sample = rig.sample()
-                            self._published_steps = rig.steps
-                            self._window.published += 1
-                    self._window.note(self._schedule.lag(time.monotonic(), rig.steps))
-                effective = rig.effective
-            for event in events:   # (under the lock: rig/parameters events stay in time order)
+            for event in tick.events:   # (under the lock: rig/parameters events in time order)
                 self._publish_parameters(effective, event.stamp_ns)
-            wait = 0.0 if deadline <= now else deadline - now
-        for event in events:
+        for event in tick.events:
             self.get_logger().info(
                 f'{event.kind} took effect at t = {event.stamp_ns * 1e-9:.6f} s')
-        if sample is not None:
-            self._publish_or_count(sample, effective)
-            self._window.busy += time.monotonic() - now
-        if dropped is not None:
-            self._report_drop(*dropped)
-        if dropped is not None or now >= self._next_diagnostics:
+        if tick.sample is not None:
+            self._publish_or_count(tick.sample, effective)
+            self._pacer.window.busy += time.monotonic() - now
+        if tick.dropped is not None:
+            self._report_drop(*tick.dropped)
+        wait = tick.wait
+        if tick.dropped is not None or now >= self._next_diagnostics:
             self._next_diagnostics = now + 1.0 / effective.diagnostics_rate_hz
             self._publish_diagnostics(now)
         elif wait > 0:
@@ -499,7 +448,7 @@ class SimNode(Node):
                 return
             with self._lock:
                 self._missing_stamps += 1
-                self._window.skipped += 1
+                self._pacer.window.skipped += 1
                 opened = self._gap_from is None
                 if opened:
                     self._gap_from = self._last_published_ns
@@ -536,7 +485,7 @@ class SimNode(Node):
 
     def _report(self, now):
         """(Under the lock.) What the diagnostics report now; opens a new window."""
-        rig, schedule, window = self._rig, self._schedule, self._window
+        rig, schedule, window = self._rig, self._schedule, self._pacer.window
         settings, paused = rig.effective, self._paused
         sample = rig.sample()
         alpha, reynolds = rig.flow_state(sample)
@@ -563,7 +512,7 @@ class SimNode(Node):
             resets=rig.resets, anchor_sim_time=rig.stamp_ns(anchor_steps) * 1e-9,
             anchor_wall_time=anchor_wall + self._wall_offset, started_at=self._started_at,
             conflict=self._graph_conflict)
-        self._window = KeepingUpWindow(now, rig.steps)
+        self._pacer.new_window(now)
         return report
 
     def _publish_diagnostics(self, now):

@@ -14,7 +14,7 @@ from flapping_ros.model.integrate import PAPER_INITIAL_SPEED, reference_run
 from flapping_ros.model.scaling import RigDimensions
 from flapping_ros.rig.engine import LiveRig
 from flapping_ros.rig.frames import default_frame_prefix
-from flapping_ros.rig.pacing import RealTimeSchedule
+from flapping_ros.rig.pacing import CATCH_UP_LIMIT, RealTimeSchedule
 from flapping_ros.rig.settings import SIM_PARAMETERS, SimSettings
 from flapping_ros.rig.stroke_average import StrokeAverage
 from flapping_ros.util.errors import FlappingInputError
@@ -214,3 +214,51 @@ def test_stroke_average_and_strouhal():
     avg.restart(7, 0.0)
     avg.stroke_start(8, 0.0)
     assert avg.strouhal(1.0) == math.inf
+
+
+# --- the pacing loop's decisions (Pacer, on a fake wall clock) ---------------------------------
+def _pacer(publish_rate_hz=100.0):
+    from flapping_ros.rig.pacing import Pacer
+    rig = LiveRig(SimSettings(publish_rate_hz=publish_rate_hz))   # dt 1e-3, f 1 Hz: 1000 steps/s
+    wall = [0.0]
+    return Pacer(rig, 0.0, step_cost=1e-9, clock=lambda: wall[0]), rig, wall
+
+
+def test_pacer_publishes_each_tick_at_the_step_due_at_its_deadline():
+    pacer, rig, wall = _pacer()
+    stamps = []
+    for k in range(50):          # woken up 3 ms late on every tick: stamps still on the grid
+        wall[0] = 0.01 * k + 0.003
+        tick = pacer.tick(wall[0])
+        assert tick.dropped is None and tick.deadline == pytest.approx(0.01 * k)
+        stamps.append(tick.sample.steps)
+        assert pacer.tick(wall[0]).sample is None     # the next tick is not due yet
+    assert stamps == [10 * k for k in range(50)]      # 10 steps per 10 ms tick, exactly
+
+
+def test_pacer_catches_up_a_short_stall_and_drops_a_long_one():
+    pacer, rig, wall = _pacer()
+    wall[0] = 0.0
+    pacer.tick(0.0)
+    wall[0] = 0.5            # a 0.5 s stall (< CATCH_UP_LIMIT): every missed tick, in order
+    steps = [pacer.tick(0.5).sample.steps for _ in range(50)]
+    assert steps == [10 * k for k in range(1, 51)] and pacer.schedule.dropped_steps == 0
+    assert pacer.tick(0.5).sample is None
+    wall[0] = 0.5 + CATCH_UP_LIMIT + 0.5     # beyond the limit: given up, counted, no jump
+    tick = pacer.tick(wall[0])
+    lag, stamp_ns, dropped = tick.dropped
+    # Due at 2.0 s: step 2000; the rig stands at 500: 1.5 s behind, 1500 steps given up.
+    assert lag == pytest.approx(1.5, abs=1e-9) and tick.sample is None
+    assert stamp_ns == rig.stamp_ns() and dropped == pacer.schedule.dropped_steps == 1500
+    assert pacer.window.dropped == 1500 and rig.steps == 500
+    assert pacer.tick(wall[0]).sample is None         # (the state at 500 went out already)
+    wall[0] += 0.01
+    assert pacer.tick(wall[0]).sample.steps == 510    # on from where it stood: no stamp skipped
+
+
+def test_pacer_has_no_ticks_while_paused():
+    pacer, rig, wall = _pacer()
+    pacer.tick(0.0)
+    wall[0] = 0.305
+    assert pacer.tick(0.305, paused=True).sample is None and rig.steps == 0
+    assert pacer.grid.deadline > 0.305
