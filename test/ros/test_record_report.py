@@ -71,3 +71,16 @@ def test_report_gives_each_rigs_missing_stamps(launch, tmp_path, ros_domain):
         '/a/flapping_sim: rig: missing stamps (counted by the rig): 37 '
         '(last gap after t = 1.25 s, up to t = 1.288 s)',
         '/b/flapping_sim: rig: missing stamps (counted by the rig): 0'], recorder.output
+
+
+def test_default_topics_in_a_namespace_include_the_absolute_diagnostics(launch, tmp_path):
+    """``record --ros-args -r __ns:=/rig1`` records that rig's topics, and the one /diagnostics
+    (where every rig reports, told apart by hardware_id) and /clock (contract 1)."""
+    recorder = launch([venv_bin('record'), '-o', tmp_path / 'ns', '--ros-args',
+                       '-r', '__ns:=/rig1'])
+    match = recorder.wait_for(r'recording to \S+ \((.*)\)$', 30)
+    assert match.group(1).split(', ') == [
+        '/rig1/odom', '/rig1/wrench/lift', '/rig1/wrench/drag', '/rig1/wrench/aero',
+        '/diagnostics', '/rig1/rig/parameters', '/clock']
+    recorder.signal(signal.SIGINT)
+    assert recorder.wait(30) == 0, recorder.output
