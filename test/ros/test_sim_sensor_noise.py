@@ -52,7 +52,7 @@ RIG_ARGS = ['-p', 'real_time_factor:=5.0', '-p', 'publish_rate_hz:=250.0', '-p',
 SIM_SECONDS = 30.0        # at least this long, and at least RECORDED after both recorders match
 RECORDED = 24.0
 NOISE_OFF_BEFORE_END = 4.0   # /b: force_noise_std -> 0 this long (sim time) before the end
-TOPICS = ('odom', 'wrench/lift', 'wrench/drag', 'wrench/aero', 'rig/parameters', 'diagnostics')
+TOPICS = ('odom', 'wrench/lift', 'wrench/drag', 'wrench/aero', 'rig/parameters', '/diagnostics')
 
 
 def contract_draws(seed, steps):
@@ -63,9 +63,9 @@ def contract_draws(seed, steps):
 # --- ROS-free ---------------------------------------------------------------------------------
 def test_noise_parameters_are_checked():
     s = SimSettings()
-    assert (s['force_noise_std'], s['force_bias'], s['noise_seed']) == (0.0, 0.0, 0.0)
+    assert (s.force_noise_std, s.force_bias, s.noise_seed) == (0.0, 0.0, 0.0)
     ok = s.replace(force_noise_std=0.5, force_bias=-0.1, noise_seed=7)
-    assert (ok['force_noise_std'], ok['force_bias'], ok['noise_seed']) == (0.5, -0.1, 7.0)
+    assert (ok.force_noise_std, ok.force_bias, ok.noise_seed) == (0.5, -0.1, 7.0)
     for name, value, words in (('force_noise_std', -0.01, 'out of range'),
                                ('force_noise_std', math.nan, 'finite'),
                                ('force_bias', math.inf, 'finite'),
@@ -119,14 +119,17 @@ class Follower:
         self.executor.add_node(self.node)
         self.sim_time = {'/a': -1.0, '/b': -1.0}
         self.diagnostics = {}
-        for ns in self.sim_time:
-            self.node.create_subscription(DiagnosticArray, f'{ns}/diagnostics',
-                                          lambda m, ns=ns: self._on(ns, m), 10)
+        # Both rigs report on the absolute /diagnostics; each status names its rig by
+        # hardware_id (the node's full name).
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on, 10)
 
-    def _on(self, ns, message):
+    def _on(self, message):
         stamp = message.header.stamp
-        self.sim_time[ns] = max(self.sim_time[ns], stamp.sec + stamp.nanosec * 1e-9)
-        self.diagnostics[ns] = {kv.key: kv.value for kv in message.status[0].values}
+        for status in message.status:
+            ns = status.hardware_id.rsplit('/', 1)[0]
+            if ns in self.sim_time and status.hardware_id == f'{ns}/flapping_sim':
+                self.sim_time[ns] = max(self.sim_time[ns], stamp.sec + stamp.nanosec * 1e-9)
+                self.diagnostics[ns] = {kv.key: kv.value for kv in status.values}
 
     def wait_sim_time(self, seconds, timeout=60.0):
         deadline = time.monotonic() + timeout
@@ -157,8 +160,9 @@ class Follower:
         self.context.try_shutdown()
 
 
-def _read_bag(path):
-    """{topic suffix: {stamp_ns: fields}} and the rig/parameters events, read by rosbags."""
+def _read_bag(path, ns):
+    """{topic suffix: {stamp_ns: fields}} and the rig/parameters events, read by rosbags
+    (diagnostics: the statuses of the rig in ``ns``, by hardware_id)."""
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
 
@@ -174,7 +178,9 @@ def _read_bag(path):
                 out['events'].append((msg.stamp.sec * 10**9 + msg.stamp.nanosec, values))
                 continue
             if kind == 'diagnostics':
-                out['diagnostics'].append({kv.key: kv.value for kv in msg.status[0].values})
+                out['diagnostics'].extend(
+                    {kv.key: kv.value for kv in status.values} for status in msg.status
+                    if status.hardware_id == f'{ns}/flapping_sim')
                 continue
             stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
             if kind == 'odom':
@@ -236,7 +242,7 @@ def _run(root):
             process.wait(30)
         return {'root': root, 'refused': refused, 'accepted': accepted, 'alive': alive,
                 'diagnostics': diagnostics, 'sim_output': {n: p.output for n, p in sims.items()},
-                'bags': {ns: _read_bag(root / ns[1:]) for ns in ('/a', '/b')}}
+                'bags': {ns: _read_bag(root / ns[1:], ns) for ns in ('/a', '/b')}}
     except AssertionError as error:
         raise with_process_tails(error, started) from None
     finally:
@@ -250,7 +256,7 @@ def _noise_free_settings(bag):
     kept = ('re_f', 'amplitude', 'mass', 'initial_speed', 'dt', 'chord', 'span', 'frequency',
             'density', 'alpha_s', 'delta_s', 'c_l_i', 'c_d_0_ft', 'c_d_0_sf', 'c_d_i', 'c_l_pi4',
             'c_d_pi2_hr', 'c_d_pi2_lr')
-    return SimSettings({name: first[name] for name in kept})
+    return SimSettings.from_mapping({name: first[name] for name in kept})
 
 
 def _noise_off_stamp(bag):
