@@ -159,7 +159,7 @@ def main():
     from mcap.records import Schema
     from mcap_ros2.decoder import DecoderFactory
 
-    from flapping_ros.recording.segments import analyze_bag
+    from flapping_ros.recording.analysis import analyze_bag
     started = time.perf_counter()
     analysis = analyze_bag(bag)
     ours = time.perf_counter() - started

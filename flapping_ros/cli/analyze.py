@@ -183,7 +183,7 @@ def damage_notes(bag):
 
 
 def run(args):
-    from flapping_ros.recording.segments import analyze_bag
+    from flapping_ros.recording.analysis import analyze_bag
 
     def progress(text):
         if not args.quiet:

@@ -18,12 +18,20 @@ from flapping_ros.util.errors import FlappingInputError
 
 @dataclasses.dataclass(frozen=True)
 class GrowthFit:
-    """Line fit ln v_x' = a + t'/tau' over the early-time window."""
+    """A line fit ln|v| = a + t'/tau' over a window of samples (the paper's tau', section 3).
 
-    tau_prime: float     # [periods]; inf for no growth or decay
-    intercept: float     # a = fitted ln v_x'(0)
-    t_end: float         # last time used [periods]
-    samples: int
+    One class for both fits: :func:`fit_growth` (v_x' of a brute-force run at half-stroke
+    times) and :func:`flapping_ros.recording.tau_fit.fit_growth_time` (half-stroke averages U'_k
+    of a recording). ``tau_prime`` is None when no fit was possible, and ``note`` says why.
+    """
+
+    tau_prime: float | None        # [periods]; inf for no growth or decay; None: no fit
+    t_from: float | None = None    # first time used [periods]
+    t_to: float | None = None      # last time used [periods]
+    points: int = 0                # samples in the fit
+    intercept: float | None = None  # a = fitted ln|v| at t' = 0
+    rms_residual: float | None = None  # of ln|v| about the line
+    note: str = ''
 
 
 def fit_growth(t, v, max_factor=3.0, t_max=12.0, min_samples=4):
@@ -38,9 +46,12 @@ def fit_growth(t, v, max_factor=3.0, t_max=12.0, min_samples=4):
     inside = (t <= t_max) & (ratio <= math.log(max_factor))
     last = int(np.argmin(inside)) if not inside.all() else t.size
     last = max(last, min_samples)
-    slope, intercept = np.polyfit(t[:last], np.log(v[:last]), 1)
+    tt, ln = t[:last], np.log(v[:last])
+    slope, intercept = np.polyfit(tt, ln, 1)
+    residual = float(np.sqrt(np.mean((ln - (intercept + slope * tt)) ** 2)))
     tau = math.inf if slope == 0 else 1.0 / slope
-    return GrowthFit(float(tau), float(intercept), float(t[last - 1]), int(last))
+    return GrowthFit(float(tau), float(tt[0]), float(tt[-1]), int(last), float(intercept),
+                     residual)
 
 
 def fitted_tau_prime(mass, amplitude, re_f, c=PAPER, v0=PAPER_INITIAL_SPEED, t_max=12.0,

@@ -226,7 +226,7 @@ def plot_fig3(traj, curve, sweep, diagram, re_f_star, path='fig3_dynamics.png'):
     for r, t, v, fit in zip(traj.re_f, traj.t, traj.v, traj.fits):
         early = t <= 4.0
         inset.plot(t[early], np.abs(v[early]) / abs(v[0]), color=_re_colour(r), lw=1.0)
-        tt = np.linspace(0, min(fit.t_end, 4.0), 20)
+        tt = np.linspace(0, min(fit.t_to, 4.0), 20)
         inset.plot(tt, np.exp(fit.intercept + tt / fit.tau_prime) / abs(v[0]), 'k:', lw=0.9)
     inset.set_yscale('log')
     inset.set_xlabel(r"$t'$", fontsize=8)

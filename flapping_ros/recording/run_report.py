@@ -89,7 +89,7 @@ def grid_count(trace):
 
 
 def run_result(trace):
-    """The RunResult of one RigTrace (one run)."""
+    """The RunResult of one RunTrace (one run)."""
     missing, holes, why = grid_count(trace)
     counts = [(s, _int(v.get('missing_stamps'))) for s, v in trace.diagnostics]
     counts = [(s, n) for s, n in counts if n is not None]

@@ -1,7 +1,7 @@
 """Is a recording sampled finely enough for the half-stroke method? (no ROS import)
 
 The half-stroke average U'_k = 2 (x'(b_{k+1}) - x'(b_k)) needs x' at the half-stroke
-boundaries b_k, which fall between samples; segment_analysis interpolates x' there by cubic
+boundaries b_k, which fall between samples; half_strokes interpolates x' there by cubic
 Hermite interpolation of the samples (x', v_x'). Only the sample interval that contains a
 boundary matters: x' is an absolute position, so holes inside a half stroke cost nothing.
 
@@ -30,7 +30,7 @@ beta comes from the model for the segment's own M, A, Re_f and constants (one st
 solve_ivp at tight tolerance): of the flight branches for St, of the linear mode of departure
 from rest (v_x' -> 0, where the relative oscillation is largest) for tau'. The tolerances:
 eps = STROUHAL_TOLERANCE = 2e-3 on U' (twice the settle tolerance: a settled state's scatter
-stays below what segment_analysis calls noise, and St is good to well within 1 %), and
+stays below what settling calls noise, and St is good to well within 1 %), and
 eps = TAU_TOLERANCE = 1e-2 on each U'_k in the tau' fit (a slope over many half strokes; tau'
 within 2 %). Examples (paper constants): M = A = 1, Re_f = 1e4: beta = 0.036 in flight -> 5
 samples per stroke for St, beta = 0.20 near rest -> 5 for tau'; M = 0.1: beta = 0.34 -> 8 for St.

@@ -1,4 +1,4 @@
-"""The rigs in a bag, decoded into one RigTrace per run (no ROS import).
+"""The rigs in a bag, decoded into one RunTrace per run (no ROS import).
 
 Reads each rig's ``odom`` (motion), ``rig/parameters`` (the complete parameter set, stamped with
 the simulation time it took effect) and ``diagnostics`` (the rig's own count of skipped publish
@@ -62,7 +62,7 @@ class ParameterSet:
 
 
 @dataclasses.dataclass
-class RigTrace:
+class RunTrace:
     """One run of one rig: motion and parameter history (SI units, simulation time)."""
 
     namespace: str
@@ -164,8 +164,8 @@ def parameter_sets(events):
     return sets
 
 
-def read_rig_traces(bag, progress=None, node=None):
-    """Decode the odom, rig/parameters and diagnostics of every rig into RigTraces (per run)."""
+def read_run_traces(bag, progress=None, node=None):
+    """Decode the odom, rig/parameters and diagnostics of every rig into RunTraces (per run)."""
     rigs = find_rigs(bag)
     decoders, wanted = {}, {}
     for namespace, (odom, params) in rigs.items():
@@ -221,12 +221,12 @@ def read_rig_traces(bag, progress=None, node=None):
             absent = error
             continue
         if not runs:
-            traces.append(RigTrace(namespace, *np.empty((5, 0)),
+            traces.append(RunTrace(namespace, *np.empty((5, 0)),
                                    parameter_sets(_all_events(events[namespace], node))))
             continue
         for run in runs:
             data = run.rows[np.argsort(run.rows[:, 0], kind='stable')]
-            traces.append(RigTrace(namespace, *data[:, :5].T, parameter_sets(run.events),
+            traces.append(RunTrace(namespace, *data[:, :5].T, parameter_sets(run.events),
                                    run.number, run.node, run.publisher_gid, run.first_wall_ns,
                                    run.cause, run.diagnostics, run.notes))
     if not traces and absent is not None:
@@ -239,5 +239,5 @@ def _all_events(events, node):
     return merge_same_stamp([(s, v) for (_, s, v, n, _) in events if node is None or n == node])
 
 
-__all__ = ['DIAGNOSTICS_KEYS', 'ParameterSet', 'RigTrace', 'find_rigs', 'parameter_sets',
-           'read_rig_traces']
+__all__ = ['DIAGNOSTICS_KEYS', 'ParameterSet', 'RunTrace', 'find_rigs', 'parameter_sets',
+           'read_run_traces']

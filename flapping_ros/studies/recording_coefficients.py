@@ -89,7 +89,7 @@ def coefficients_from_bag(path, min_speed_fraction=MIN_SPEED_FRACTION, re_range=
     """
     from flapping_ros.bag.cdr import compile_decoder
     from flapping_ros.bag.format import open_bag
-    from flapping_ros.recording.segments import find_rigs
+    from flapping_ros.recording.traces import find_rigs
 
     bag = open_bag(path)
     rigs = find_rigs(bag)

@@ -151,7 +151,7 @@ def _no_parameter_events(chunk, parameters_channel):
 
 def test_one_flipped_bit_in_a_rig_recording_every_other_chunk_is_analysed(live_run, tmp_path,
                                                                            capsys):
-    from flapping_ros.recording.segments import analyze_bag
+    from flapping_ros.recording.analysis import analyze_bag
 
     source = live_run['full']
     (mcap_path,) = source.glob('*.mcap')

@@ -16,7 +16,7 @@ import pytest
 
 from flapping_ros.model.return_map import terminal_state
 from flapping_ros.model.stability import tau_prime
-from flapping_ros.recording.segments import analyze_bag
+from flapping_ros.recording.analysis import analyze_bag
 from flapping_ros.util.errors import FlappingInputError
 
 SEEDS = range(8)

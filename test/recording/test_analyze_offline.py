@@ -14,7 +14,7 @@ import rig_recording
 from flapping_ros.cli import main as cli
 from flapping_ros.model.return_map import terminal_state
 from flapping_ros.model.stability import tau_prime
-from flapping_ros.recording.segments import analyze_bag
+from flapping_ros.recording.analysis import analyze_bag
 
 SCHEDULE = [(10.0, 0.0, 20.0), (1e4, 20.0, 100.0), (300.0, 100.0, 150.0)]
 

@@ -123,30 +123,31 @@ class _WithGid:
 def test_two_publishers_interleaved_are_refused_naming_topic_and_nodes(tmp_path, capsys):
     paths = _interleaved(tmp_path / 'two')
     bag = MergedBag(paths, [None, None])
-    from flapping_ros.recording.traces import read_rig_traces
+    from flapping_ros.recording.traces import read_run_traces
     with pytest.raises(FlappingInputError) as error:
-        read_rig_traces(bag)
+        read_run_traces(bag)
     text = str(error.value)
     assert '/odom' in text and '/flapping_sim' in text and '/flapping_sim2' in text
     assert '\n' not in text
     # Without GIDs --node cannot separate the odom stream: it says so, it does not guess.
     with pytest.raises(FlappingInputError, match='no publisher GIDs'):
-        read_rig_traces(bag, node='/flapping_sim2')
+        read_run_traces(bag, node='/flapping_sim2')
 
 
 @pytest.mark.parametrize('node, re_f, amplitude', [('/flapping_sim', 1e4, 1.0),
                                                    ('/flapping_sim2', 300.0, 0.5)])
 def test_node_picks_one_of_two_publishers_by_gid(tmp_path, node, re_f, amplitude):
-    from flapping_ros.recording import segments as segment_analysis
-    from flapping_ros.recording.traces import read_rig_traces
+    from flapping_ros.recording.segment_results import analyze_segment
+    from flapping_ros.recording.segments import split_segments
+    from flapping_ros.recording.traces import read_run_traces
     paths = _interleaved(tmp_path / 'two')
     bag = MergedBag(paths, ['0f' * 12, 'a1' * 12])
     with pytest.raises(FlappingInputError, match='two publishers interleave.*--node'):
-        read_rig_traces(bag)
-    (trace,) = read_rig_traces(bag, node=node)
+        read_run_traces(bag)
+    (trace,) = read_run_traces(bag, node=node)
     assert trace.node == node
-    (segment,) = segment_analysis.split_segments(trace)
-    result = segment_analysis.analyze_segment(trace, segment).result
+    (segment,) = split_segments(trace)
+    result = analyze_segment(trace, segment).result
     assert (result.re_f, result.amplitude) == (re_f, amplitude)
     assert result.tau_fit == pytest.approx(tau_prime(1, amplitude, re_f), rel=0.02)
     if result.strouhal is not None:
@@ -154,7 +155,7 @@ def test_node_picks_one_of_two_publishers_by_gid(tmp_path, node, re_f, amplitude
 
 
 def test_same_named_rigs_are_refused(tmp_path):
-    from flapping_ros.recording.traces import read_rig_traces
+    from flapping_ros.recording.traces import read_run_traces
     a, b = _interleaved(tmp_path / 'same')
     # Re-record the second rig under the first one's name.
     writer = ip.open_bag(tmp_path / 'same_c')
@@ -163,9 +164,9 @@ def test_same_named_rigs_are_refused(tmp_path):
     writer.close()
     bag = MergedBag([a, tmp_path / 'same_c'], ['0f' * 12, 'a1' * 12])
     with pytest.raises(FlappingInputError, match='cannot\\s+tell them apart|two publishers'):
-        read_rig_traces(bag, node='/flapping_sim')
+        read_run_traces(bag, node='/flapping_sim')
     with pytest.raises(FlappingInputError, match='more than one publisher interleave'):
-        read_rig_traces(MergedBag([a, tmp_path / 'same_c'], [None, None]))
+        read_run_traces(MergedBag([a, tmp_path / 'same_c'], [None, None]))
 
 
 # --- 12.2: sampling ------------------------------------------------------------------------------
@@ -412,14 +413,14 @@ def test_paper_figures_are_saved_atomically(tmp_path, monkeypatch):
 
 def test_restart_with_publisher_gids(tmp_path):
     # Contract 2: a restarted rig is a new DDS participant, so every publisher has a new GID.
-    from flapping_ros.recording.traces import read_rig_traces
+    from flapping_ros.recording.traces import read_run_traces
     paths = [tmp_path / 'a', tmp_path / 'b']
     for where, v, wall in ((paths[0], ip.values(), 0.0),
                            (paths[1], ip.values(re_f=300.0, amplitude=0.5), 4.0)):
         writer = ip.open_bag(where)
         ip.InProcessRig(writer, v, wall_s=wall).advance(60)
         writer.close()
-    one, two = read_rig_traces(MergedBag(paths, ['0f' * 12, 'a1' * 12]))
+    one, two = read_run_traces(MergedBag(paths, ['0f' * 12, 'a1' * 12]))
     assert (one.run, one.cause, two.run, two.cause) == (1, 'first', 2, 'restart')
     assert one.publisher_gid != two.publisher_gid and one.node == two.node == '/flapping_sim'
     assert [p.re_f for p in one.parameters] == [1e4]
@@ -431,7 +432,7 @@ def test_segment_outside_the_solver_limits_has_no_number_and_says_why(tmp_path, 
                                                                        monkeypatch):
     """A segment the solvers refuse (e.g. A/M beyond 1e3 from a real rig's bag) gets a row with
     no St, no tau' and the solver's reason; the other rows and the exit code stand."""
-    import flapping_ros.recording.segments as sa
+    import flapping_ros.recording.segment_results as sa
     path = tmp_path / 'bag'
     writer = ip.open_bag(path)
     rig = ip.InProcessRig(writer, ip.values())
