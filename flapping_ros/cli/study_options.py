@@ -1,7 +1,6 @@
 """Command-line options shared by the study commands (calibrate, uncertainty, sensitivity)."""
-import os
-
 from flapping_ros.util.errors import FlappingInputError
+from flapping_ros.util.output_directory import prepare_output_directory
 
 
 def add_engine_arguments(parser, default_workers_text='one per core'):
@@ -30,9 +29,4 @@ def engine_from_args(args, default_workers=None):
 
 def output_folder(path):
     """Create ``path`` (and parents) for the study's files; one-line error if impossible."""
-    try:
-        os.makedirs(path, exist_ok=True)
-    except OSError as error:
-        raise FlappingInputError(f'--out {path}: cannot create the folder ({error.strerror})') \
-            from None
-    return path
+    return prepare_output_directory(path, '--out')
