@@ -53,8 +53,8 @@ def run(args):
         plot_coefficient_residuals,
         plot_flight_residuals,
         save_figure,
-        write_text_atomic,
     )
+    from flapping_ros.util.figure_files import write_text_atomic
 
     prior = constants_from_args(args)
     free = parse_free(args.free)

@@ -1,6 +1,6 @@
 """Command-line options shared by the subcommands: the nine constants and M, A, Re_f."""
 from flapping_ros.model.constants import CONSTANT_SPECS, PAPER, AeroConstants
-from flapping_ros.util.errors import FlappingInputError
+from flapping_ros.util.errors import FlappingInputError, require_positive_finite
 
 
 def add_constants_arguments(parser):
@@ -31,13 +31,9 @@ def constants_from_args(args):
 def positive_float(text):
     """argparse type: a finite number > 0 (one-line error otherwise)."""
     import argparse
-    import math
 
     try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
-    if not math.isfinite(value) or value <= 0:
-        raise argparse.ArgumentTypeError(f'{text!r} must be finite and > 0')
-    return value
+        return require_positive_finite('value', text)
+    except FlappingInputError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
 

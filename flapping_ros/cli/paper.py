@@ -14,7 +14,7 @@ import numpy as np
 from flapping_ros.cli.options import add_constants_arguments, constants_from_args
 from flapping_ros.model.integrate import PAPER_INITIAL_SPEED
 from flapping_ros.paper.pipeline import FIGURES, PaperConfig, PaperRun, format_summary
-from flapping_ros.util.errors import FlappingInputError
+from flapping_ros.util.errors import FlappingInputError, require_finite
 from flapping_ros.util.jsonio import json_ready
 from flapping_ros.util.output_directory import prepare_output_directory
 
@@ -60,15 +60,13 @@ def add_arguments(parser):
 
 # --- option checking ----------------------------------------------------------------------
 def _number(option, text, positive=True, integer=False, low=None, high=None):
-    try:
-        value = int(text) if integer else float(text)
-    except (TypeError, ValueError):
-        kind = 'an integer' if integer else 'a number'
-        raise FlappingInputError(f'{option}: {text!r} is not {kind}') from None
-    if not math.isfinite(value):
-        raise FlappingInputError(f'{option}: {text!r} must be finite')
-    if positive and value <= 0:
-        raise FlappingInputError(f'{option}: must be > 0, got {text!r}')
+    if integer:
+        try:
+            int(text)
+        except (TypeError, ValueError):
+            raise FlappingInputError(f'{option}: {text!r} is not an integer') from None
+    value = require_finite(f'{option}:', text, above=0.0 if positive else None)
+    value = int(text) if integer else value
     if (low is not None and value < low) or (high is not None and value > high):
         raise FlappingInputError(f'{option}: {value:g} is out of range [{low:g}, {high:g}]')
     return value

@@ -43,7 +43,7 @@ def _local(args, c, workers):
 
 
 def run(args):
-    from flapping_ros.studies.figures import plot_sobol, save_figure, write_text_atomic
+    from flapping_ros.studies.figures import plot_sobol, save_figure
     from flapping_ros.studies.global_sensitivity import (
         MODEL_OUTPUTS,
         ConstantsModel,
@@ -52,6 +52,7 @@ def run(args):
         sobol_indices,
     )
     from flapping_ros.studies.sensitivity import PAPER_ORDER
+    from flapping_ros.util.figure_files import write_text_atomic
 
     c = constants_from_args(args)
     out = output_folder(args.out)

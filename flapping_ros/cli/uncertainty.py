@@ -58,12 +58,13 @@ def format_text(result):
 
 
 def run(args):
-    from flapping_ros.studies.figures import plot_uncertainty, save_figure, write_text_atomic
+    from flapping_ros.studies.figures import plot_uncertainty, save_figure
     from flapping_ros.studies.uncertainty import (
         distribution_from_fit,
         distribution_from_yaml,
         propagate,
     )
+    from flapping_ros.util.figure_files import write_text_atomic
 
     if args.n_re_f < 1:
         raise FlappingInputError(f'--n-re-f must be >= 1, got {args.n_re_f}')

@@ -7,7 +7,7 @@ Angles are in radians (REP-103); the paper's 15 deg and 5 deg are the defaults.
 import dataclasses
 import math
 
-from flapping_ros.util.errors import FlappingInputError
+from flapping_ros.util.errors import FlappingInputError, first_line, require_finite
 
 # name -> (default, lower bound, upper bound, lower bound inclusive, description)
 CONSTANT_SPECS = {
@@ -46,14 +46,7 @@ def check_constant(name, value):
         known = ', '.join(CONSTANT_SPECS)
         raise FlappingInputError(f'unknown aerodynamic constant {name!r}; known: {known}')
     _, low, high, low_inclusive, description = CONSTANT_SPECS[name]
-    if isinstance(value, bool):
-        raise FlappingInputError(f'{name} must be a number, got {value!r}')
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise FlappingInputError(f'{name} must be a number, got {value!r}') from None
-    if not math.isfinite(number):
-        raise FlappingInputError(f'{name} must be finite, got {value!r}')
+    number = require_finite(name, value)
     below = number < low if low_inclusive else number <= low
     if below or number > high:
         bracket = '[' if low_inclusive else '('
@@ -135,8 +128,8 @@ def load_yaml_mapping(path):
     except IsADirectoryError:
         raise FlappingInputError(f'{path}: is a directory, expected a YAML file') from None
     except yaml.YAMLError as exc:
-        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise FlappingInputError(f'{path}: not valid YAML ({first}); fix the file') from None
+        raise FlappingInputError(f'{path}: not valid YAML ({first_line(exc)}); fix the file') \
+            from None
     except (OSError, UnicodeDecodeError) as exc:
         raise FlappingInputError(f'{path}: cannot be read ({exc})') from None
     if data is None:

@@ -24,7 +24,7 @@ from flapping_ros.model.dynamics import ScalarMath, horizontal_acceleration
 from flapping_ros.model.inputs import check_inputs
 from flapping_ros.model.integrate import PAPER_INITIAL_SPEED, rk4
 from flapping_ros.model.stability import stationary_log_multiplier, stationary_multiplier
-from flapping_ros.util.errors import FlappingInputError
+from flapping_ros.util.errors import FlappingInputError, require_finite
 
 #: Minimum RK4 steps per half stroke; docs/model.md gives the measured error against solve_ivp.
 DEFAULT_STEPS = 200
@@ -386,8 +386,7 @@ def terminal_state(mass, amplitude, re_f, c=PAPER, v0=PAPER_INITIAL_SPEED,
     If the check fails (Re_f within ~1e-6 relative of Re_f*, where a branch can pass below
     v_lin), the state is reported as undetermined rather than guessed.
     """
-    if not (math.isfinite(v0) and v0 > 0):
-        raise FlappingInputError(f'initial speed v0 must be finite and > 0, got {v0!r}')
+    v0 = require_finite('initial speed v0', v0, above=0.0)
     mass, amplitude, re_f = check_solver_inputs(mass, amplitude, re_f)
     branches = flight_branches(mass, amplitude, re_f, c, n_steps=n_steps, progress=progress)
     log_lam0 = float(stationary_log_multiplier(mass, amplitude, re_f, c))

@@ -5,9 +5,8 @@ t = t' / f,  x = x' l,  v = v' l f,  force per unit span = F' rho l^3 f^2,  forc
 m and m11 are per unit span [kg/m]; the plate's total mass is m times the span.
 """
 import dataclasses
-import math
 
-from flapping_ros.util.errors import FlappingInputError, require_positive_finite
+from flapping_ros.util.errors import require_finite, require_positive_finite
 
 
 @dataclasses.dataclass(frozen=True)
@@ -78,9 +77,8 @@ def dimensionless_inputs(chord, frequency, density, viscosity, amplitude_m, plat
     density = require_positive_finite('density', density)
     viscosity = require_positive_finite('viscosity', viscosity)
     amplitude_m = require_positive_finite('amplitude_m', amplitude_m)
-    total = float(plate_mass_per_span) + float(added_mass_per_span)
-    if not math.isfinite(total) or total <= 0.0:
-        raise FlappingInputError(f'plate mass + added mass must be > 0, got {total!r}')
+    total = require_finite('plate mass + added mass',
+                           float(plate_mass_per_span) + float(added_mass_per_span), above=0.0)
     mass = total / (density * chord ** 2)
     amplitude = amplitude_m / chord
     re_f = density * amplitude_m * frequency * chord / viscosity

@@ -10,7 +10,6 @@ and the rig's dimensions default to :class:`flapping_ros.model.scaling.RigDimens
 Dimensionless inputs follow the paper: M = mass, A = amplitude, Re_f = re_f (section 2.2).
 """
 import dataclasses
-import math
 import types
 
 from flapping_ros.model.constants import CONSTANT_SPECS, AeroConstants, check_constant
@@ -18,7 +17,7 @@ from flapping_ros.model.integrate import PAPER_INITIAL_SPEED, STEP_RULE, check_s
 from flapping_ros.model.return_map import rate_bound
 from flapping_ros.model.scaling import RigDimensions
 from flapping_ros.rig.frames import check_frame_prefix
-from flapping_ros.util.errors import FlappingInputError
+from flapping_ros.util.errors import FlappingInputError, require_finite
 
 #: RK4 is stable for a decaying mode when step x rate < 2.785 (real axis); keep a margin.
 RK4_STEP_RATE_LIMIT = 2.5
@@ -55,10 +54,8 @@ class ParameterSpec:
             return self.validate(value)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise FlappingInputError(f'{self.name} must be a number, got {value!r}')
-        number = float(value)
-        if not math.isfinite(number):
-            raise FlappingInputError(f'{self.name} must be finite, got {value!r}; '
-                                     f'allowed [{self.low:g}, {self.high:g}]')
+        number = require_finite(self.name, value,
+                                hint=f'; allowed [{self.low:g}, {self.high:g}]')
         if self.name in CONSTANT_SPECS:
             return check_constant(self.name, number)
         if not self.low_inclusive and number <= self.low:

@@ -22,7 +22,7 @@ import time
 
 from flapping_ros.ros.rcl_take import SEQUENCE_UNSUPPORTED, TakeUnavailable
 from flapping_ros.ros.runtime import StopRequest, init_context, own_arguments, stop_on_signals
-from flapping_ros.util.errors import FlappingInputError
+from flapping_ros.util.errors import FlappingInputError, first_line
 
 DEFAULT_TOPICS = ('odom', 'wrench/lift', 'wrench/drag', 'wrench/aero', 'diagnostics',
                   'rig/parameters', '/clock')
@@ -417,10 +417,6 @@ def main(argv=None):
         return _main(argv, stop)
 
 
-def _first_line(error):
-    return (str(error).strip().splitlines() or [type(error).__name__])[0]
-
-
 def _main(argv, stop):
     import rclpy
 
@@ -450,7 +446,7 @@ def _main(argv, stop):
         try:
             topics = [node.resolve_topic_name(t) for t in (args.topics or DEFAULT_TOPICS)]
         except Exception as error:  # rclpy's InvalidTopicNameException and kin
-            raise FlappingInputError(f'invalid topic name ({_first_line(error)})') from None
+            raise FlappingInputError(f'invalid topic name ({first_line(error)})') from None
         import mcap
         library = f'flapping_ros record {__version__} (mcap-python {mcap.__version__})'
         writer = BagWriter(default_bag_name() if args.output is None else args.output,

@@ -13,7 +13,7 @@ import sys
 import time
 
 from flapping_ros.ros.runtime import StopRequest, init_context, own_arguments, stop_on_signals
-from flapping_ros.util.errors import FlappingInputError
+from flapping_ros.util.errors import FlappingInputError, require_finite
 
 CLOCK_TOPIC = '/clock'
 
@@ -42,8 +42,7 @@ def build_parser(prog='replay'):
 
 def _check(args, bag):
     import math
-    if not (math.isfinite(args.rate) and args.rate > 0):
-        raise FlappingInputError(f'--rate must be a finite number > 0, got {args.rate:g}')
+    require_finite('--rate', args.rate, above=0.0)
     if args.clock is not None and not (math.isfinite(args.clock) and 0 < args.clock <= 1e4):
         raise FlappingInputError(f'--clock must be in (0, 10000] Hz, got {args.clock:g}')
     if args.delay < 0 or args.wait_for_subscribers < 0:

@@ -13,7 +13,7 @@ import signal
 import threading
 import traceback
 
-from flapping_ros.util.errors import FlappingInputError
+from flapping_ros.util.errors import FlappingInputError, first_line
 
 
 @contextlib.contextmanager
@@ -37,7 +37,7 @@ def own_arguments(prog, argv):
     try:
         return remove_ros_args([prog] + list(argv))[1:]
     except Exception as error:  # rcl's argument parser (RCLInvalidROSArgsError)
-        first = (str(error).strip().splitlines() or [type(error).__name__])[0].split(', at ')[0]
+        first = first_line(error).split(', at ')[0]
         raise FlappingInputError(f'bad ROS arguments ({first}); see "{prog} --help"') from None
 
 
@@ -55,7 +55,7 @@ def init_context(prog, argv):
         rclpy.init(args=[prog, *argv], context=context,
                    signal_handler_options=SignalHandlerOptions.NO)
     except Exception as error:  # rcl's argument parser (RCLError, UnknownROSArgsError)
-        first = (str(error).strip().splitlines() or [type(error).__name__])[0].split(', at ')[0]
+        first = first_line(error).split(', at ')[0]
         raise FlappingInputError(f'bad ROS arguments ({first}); see "{prog} --help"') from None
     return context
 
@@ -82,8 +82,9 @@ class StopRequest:
 def describe_exception(error, where=True):
     """One line for an exception: its type and first message line, and (``where``) the file
     and line it was raised at, e.g. ``ValueError: 10 is not a valid Type (parameter.py:117)``."""
-    lines = str(error).strip().splitlines()
-    text = f'{type(error).__name__}: {lines[0]}' if lines else type(error).__name__
+    text = type(error).__name__
+    if str(error).strip():
+        text += f': {first_line(error)}'
     frames = traceback.extract_tb(error.__traceback__) if where else []
     if frames:
         text += f' ({os.path.basename(frames[-1].filename)}:{frames[-1].lineno} in ' \

@@ -64,13 +64,8 @@ def _bounds(names):
     return np.array(low), np.array(high)
 
 
-class CoefficientProblem:
-    """Residuals of eq. 2.4 against measured C_L and C_D (stacked: all C_L, then all C_D)."""
-
-    quantities = ('c_l', 'c_d')
-
-    def __init__(self, data):
-        self.data = data
+class _DataProblem:
+    """What both problems share: the data rows and whether they carry uncertainties."""
 
     @property
     def n_rows(self):
@@ -79,6 +74,15 @@ class CoefficientProblem:
     @property
     def has_sigmas(self):
         return self.data.has_sigmas
+
+
+class CoefficientProblem(_DataProblem):
+    """Residuals of eq. 2.4 against measured C_L and C_D (stacked: all C_L, then all C_D)."""
+
+    quantities = ('c_l', 'c_d')
+
+    def __init__(self, data):
+        self.data = data
 
     def model(self, c, rows=None):
         """(C_L, C_D) of eq. 2.4 at the data's (alpha, Re) for constants ``c``."""
@@ -99,7 +103,7 @@ class CoefficientProblem:
         return raw / sigma, raw
 
 
-class FlightProblem:
+class FlightProblem(_DataProblem):
     """Residuals of the terminal-state solver's U' or St against free-flight measurements.
 
     The model is :func:`flapping_ros.model.return_map.terminal_states_batch` (from v_x'(0) = 0.01).
@@ -121,14 +125,6 @@ class FlightProblem:
         steps = np.where(steps > 200, 1.5 * steps, 200.0)
         level = np.ceil(np.log2(steps / 200.0)).astype(int)
         self.steps = 200 * 2 ** level
-
-    @property
-    def n_rows(self):
-        return len(self.data)
-
-    @property
-    def has_sigmas(self):
-        return self.data.has_sigmas
 
     def model(self, c, rows=None):
         """The model's U' or St (whichever the data give) at each row."""

@@ -2,15 +2,13 @@
 
 Each function takes an optional matplotlib Axes (or a list of them) and returns the Figure;
 without one it builds a ``matplotlib.figure.Figure`` directly (no pyplot, no backend chosen,
-so it is safe in a notebook). :func:`save_figure` writes atomically (temporary name in the
-same folder, then ``os.replace``), so a reader never sees a half-written file.
+so it is safe in a notebook). :func:`save_figure` and :func:`write_text_atomic` write atomically
+(:mod:`flapping_ros.util.figure_files`), so a reader never sees a half-written file.
 """
-import os
-import tempfile
-
 import numpy as np
 
 from flapping_ros.model.constants import CONSTANT_SYMBOLS
+from flapping_ros.util import figure_files
 
 OUTPUT_LABELS = {'st_star': r'$St^*$', 'tau_star': r"$\tau'^*$", 're_f_star': r'$Re_f^*$',
                  'fold_re_f': r'fold $Re_f$'}
@@ -31,35 +29,7 @@ def _axes(ax, n, figsize):
 
 def save_figure(fig, path, dpi=130):
     """Write ``fig`` to ``path`` atomically (format from the suffix); returns ``path``."""
-    path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    suffix = os.path.splitext(path)[1] or '.png'
-    fd, temporary = tempfile.mkstemp(prefix='.tmp-', suffix=suffix, dir=folder)
-    try:
-        with os.fdopen(fd, 'wb') as stream:
-            fig.savefig(stream, dpi=dpi, format=suffix.lstrip('.'))
-        os.replace(temporary, path)
-    except BaseException:
-        if os.path.exists(temporary):
-            os.unlink(temporary)
-        raise
-    return path
-
-
-def write_text_atomic(path, text):
-    """Write ``text`` to ``path`` atomically (temporary file, then ``os.replace``)."""
-    path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, temporary = tempfile.mkstemp(prefix='.tmp-', dir=folder)
-    try:
-        with os.fdopen(fd, 'w', encoding='utf-8') as stream:
-            stream.write(text)
-        os.replace(temporary, path)
-    except BaseException:
-        if os.path.exists(temporary):
-            os.unlink(temporary)
-        raise
-    return path
+    return figure_files.save_figure(fig, path, dpi=dpi)
 
 
 def plot_coefficient_residuals(problem, result, ax=None):
