@@ -52,6 +52,8 @@ def hermite(t, x, v, at, max_gap=MAX_GAP):
 
     An interval longer than ``max_gap`` (with the relative tolerance sampling.GAP_TOLERANCE,
     so a regular grid converted to t' in floating point never trips it) gives NaN.
+    Own code, not scipy's CubicHermiteSpline: the same x (within 1.1e-13), 2.7x (300 samples)
+    to 760x (600k) faster: it touches only the queried intervals (benchmarks/bench_hermite.py).
     """
     at = np.asarray(at, dtype=float)
     i = np.clip(np.searchsorted(t, at, side='right') - 1, 0, max(len(t) - 2, 0))
