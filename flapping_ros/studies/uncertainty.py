@@ -28,7 +28,7 @@ from flapping_ros.model.constants import (
     load_yaml_mapping,
 )
 from flapping_ros.studies.engine import chunked
-from flapping_ros.util.errors import FlappingInputError
+from flapping_ros.util.errors import FlappingInputError, require_finite
 
 QUANTILES = (0.025, 0.16, 0.5, 0.84, 0.975)
 QUANTILE_NAMES = ('q02_5', 'q16', 'q50', 'q84', 'q97_5')
@@ -161,8 +161,8 @@ def distribution_from_yaml(path, base):
         except (TypeError, ValueError):
             raise FlappingInputError(f'{path}: {name}: {kind} needs two numbers, got '
                                      f'{values!r}') from None
-        if not (math.isfinite(a) and math.isfinite(b)):
-            raise FlappingInputError(f'{path}: {name}: values must be finite')
+        for value in (a, b):
+            require_finite(f'{path}: {name}: {kind} values', value)
         if kind == 'normal' and b < 0:
             raise FlappingInputError(f'{path}: {name}: standard deviation {b:g} must be >= 0')
         if kind == 'uniform' and b < a:
