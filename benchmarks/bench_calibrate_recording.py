@@ -57,7 +57,7 @@ def write_bag(path, seconds, rate=1000.0, seed=0):
     t = np.arange(n) / rate * rig.frequency
     vxp = 0.2 + 19.8 * t / t[-1]
     vyp = 2 * math.pi * amplitude * np.cos(2 * math.pi * t)
-    lx, ly, dx, dy = aero_forces(vxp, vyp, re_f, amplitude, c)
+    lx, ly, dx, dy = aero_forces(vxp, vyp, re_f=re_f, amplitude=amplitude, constants=c)
     odom, wrench = Odometry(), WrenchStamped()
     for i in range(n):
         ns = int(round(t[i] / rig.frequency * 1e9))

@@ -18,7 +18,6 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from flapping_ros.model.constants import PAPER
 from flapping_ros.model.dynamics import equations_of_motion
 from flapping_ros.model.integrate import run_until_settled
 from flapping_ros.model.return_map import terminal_states_batch
@@ -28,7 +27,7 @@ def ivp_fixed_point_strouhal(mass, amplitude, re_f, near):
     """St from the fixed point of P by solve_ivp, rtol 1e-12 (bracket near ``near``)."""
     def half(v):
         sol = solve_ivp(equations_of_motion, (0.0, 0.5), [0.0, v], method='DOP853', rtol=1e-12,
-                        atol=1e-14, args=(mass, amplitude, re_f, PAPER))
+                        atol=1e-14, args=(mass, amplitude, re_f))
         return sol.y[1, -1], 2 * sol.y[0, -1]
 
     v = brentq(lambda s: half(s)[0] - s, near * 0.98, near * 1.02, xtol=1e-14, rtol=1e-13)

@@ -215,21 +215,21 @@ class PaperRun:
         from flapping_ros.studies.bifurcation import bifurcation_diagram
         cfg = self.cfg
         return self._once('diagram', lambda: bifurcation_diagram(
-            cfg.mass, cfg.amplitude, cfg.c, re_f_max=max(cfg.re_f_range[1], 1e2)))
+            cfg.mass, cfg.amplitude, constants=cfg.c, re_f_max=max(cfg.re_f_range[1], 1e2)))
 
     def sweep(self):
         from flapping_ros.studies.stepwise_sweeps import stepwise_sweep
         cfg = self.cfg
         return self._once('sweep', lambda: stepwise_sweep(
-            cfg.mass, cfg.amplitude, cfg.sweep_values, cfg.c, cfg.v0, workers=cfg.workers,
-            progress=cfg.progress))
+            cfg.mass, cfg.amplitude, cfg.sweep_values, constants=cfg.c, v0=cfg.v0,
+            workers=cfg.workers, progress=cfg.progress))
 
     def curve(self):
         from flapping_ros.paper.data import terminal_curve
         cfg = self.cfg
         return self._once('curve', lambda: terminal_curve(
-            cfg.mass, cfg.amplitude, cfg.re_f_range, c=cfg.c, v0=cfg.v0, workers=cfg.workers,
-            progress=cfg.progress))
+            cfg.mass, cfg.amplitude, cfg.re_f_range, constants=cfg.c, v0=cfg.v0,
+            workers=cfg.workers, progress=cfg.progress))
 
     def fold_map(self):
         from flapping_ros.studies.bifurcation import fold_map
@@ -238,15 +238,15 @@ class PaperRun:
             return None
         return self._once('fold_map', lambda: fold_map(
             np.geomspace(*cfg.mass_range, cfg.fold_grid),
-            np.geomspace(*cfg.amplitude_range, cfg.fold_grid), cfg.c, workers=cfg.workers,
+            np.geomspace(*cfg.amplitude_range, cfg.fold_grid), constants=cfg.c, workers=cfg.workers,
             progress=cfg.progress))
 
     def sensitivity(self):
         from flapping_ros.studies.sensitivity import sensitivity_scores
         cfg = self.cfg
         return self._once('sensitivity', lambda: sensitivity_scores(
-            cfg.c, cfg.mass, cfg.amplitude, cfg.sensitivity_re_f, cfg.perturbation, cfg.v0,
-            workers=cfg.workers, progress=cfg.progress))
+            cfg.mass, cfg.amplitude, cfg.sensitivity_re_f, constants=cfg.c, step=cfg.perturbation,
+            v0=cfg.v0,             workers=cfg.workers, progress=cfg.progress))
 
     def headline(self):
         """Re_f*, tau'*, St* at the configured M, A (cheap; no figure needed)."""
@@ -254,7 +254,7 @@ class PaperRun:
         cfg = self.cfg
         return self._once('headline', lambda: dict(zip(
             ('re_f_star', 'tau_star', 'st_star'),
-            outputs(cfg.c, cfg.mass, cfg.amplitude, cfg.sensitivity_re_f, cfg.v0))))
+            outputs(cfg.mass, cfg.amplitude, cfg.sensitivity_re_f, constants=cfg.c, v0=cfg.v0))))
 
     # figures
     def fig2(self):
@@ -267,14 +267,14 @@ class PaperRun:
         )
         from flapping_ros.paper.figures import plot_fig2
         c = self.cfg.c
-        maps = coefficient_maps(c)
-        transect = transects(c)
+        maps = coefficient_maps(constants=c)
+        transect = transects(constants=c)
         alpha = np.linspace(1e-3, 0.5 * math.pi, 721)
         curves, rows = [], []
         for re in RATIO_RE:
-            eq = equilibrium_angles(re, c)
-            curves.append((re, alpha, lift_coefficient(alpha, re, c)
-                           / drag_coefficient(alpha, re, c), eq))
+            eq = equilibrium_angles(re, constants=c)
+            curves.append((re, alpha, lift_coefficient(alpha, re, constants=c)
+                           / drag_coefficient(alpha, re, constants=c), eq))
             rows.extend((re, math.degrees(a), 0.5 * math.tan(a)) for a in eq)
         plot_fig2(maps, transect, curves, c, self.path('fig2_coefficients.png'))
         keys = ['alpha', 'lift', 'drag', 'lift_attached', 'lift_separated', 'drag_attached',
@@ -294,7 +294,7 @@ class PaperRun:
         cfg = self.cfg
         re_f = [r for r in TRAJECTORY_RE_F if cfg.re_f_range[0] <= r <= cfg.re_f_range[1]] or \
             list(np.geomspace(*cfg.re_f_range, 5))
-        traj = trajectories(cfg.mass, cfg.amplitude, re_f, cfg.t_end, cfg.c, cfg.v0,
+        traj = trajectories(cfg.mass, cfg.amplitude, re_f, cfg.t_end, constants=cfg.c, v0=cfg.v0,
                             workers=cfg.workers, progress=cfg.progress)
         curve, sweep, diagram = self.curve(), self.sweep(), self.diagram()
         plot_fig3(traj, curve, sweep, diagram, diagram.re_f_star, self.path('fig3_dynamics.png'))
@@ -321,7 +321,7 @@ class PaperRun:
         maps = compute_parameter_maps(
             masses=cfg.map_masses, amplitudes=np.geomspace(*cfg.amplitude_range, n),
             re_f=np.geomspace(*cfg.re_f_range, n), map_masses=np.geomspace(*cfg.mass_range, n),
-            map_amplitudes=np.geomspace(*cfg.amplitude_range, n), c=cfg.c, v0=cfg.v0,
+            map_amplitudes=np.geomspace(*cfg.amplitude_range, n), constants=cfg.c, v0=cfg.v0,
             tau_star_re_f=cfg.sensitivity_re_f, workers=cfg.workers, progress=cfg.progress)
         fold = self._cache.get('fold_map')   # panel (e) if the bifurcation stage made it
         plot_fig4(maps, fold, self.path('fig4_parameter_maps.png'))
@@ -392,13 +392,13 @@ class PaperRun:
                 self.log(f'{name} done in {timings[name]:.1f} s')
         head = self.headline()
         # inf when 2 C_L^{pi/4} = C_D^{pi/2,HR}: no growth at any Re_f.
-        tau_limit = tau_prime_star_eq_5_3(cfg.mass, cfg.amplitude, cfg.c)
+        tau_limit = tau_prime_star_eq_5_3(cfg.mass, cfg.amplitude, constants=cfg.c)
         summary = {
             'inputs': {'mass': cfg.mass, 'amplitude': cfg.amplitude, 're_f_range': cfg.re_f_range,
                        'v0': cfg.v0, 'constants': cfg.c.as_dict(),
                        'changed_constants': {k: v for k, v in cfg.c.as_dict().items()
                                              if v != getattr(PAPER, k)}},
-            'headline': {**head, 're_f_star_eq_5_2': critical_re_f_eq_5_2(cfg.c),
+            'headline': {**head, 're_f_star_eq_5_2': critical_re_f_eq_5_2(constants=cfg.c),
                          'tau_star_eq_5_3': tau_limit,
                          'sensitivity_re_f': cfg.sensitivity_re_f},
             **self.results,

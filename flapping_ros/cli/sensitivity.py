@@ -38,7 +38,7 @@ def add_arguments(parser):
 def _local(args, c, workers):
     from flapping_ros.studies.sensitivity import sensitivity_scores
 
-    return sensitivity_scores(c, args.mass, args.amplitude, args.re_f, args.step,
+    return sensitivity_scores(args.mass, args.amplitude, args.re_f, constants=c, step=args.step,
                               workers=workers, progress=not args.no_progress)
 
 

@@ -99,44 +99,45 @@ def _blend_from_angles(abs_alpha, complement, c, xp=np):
     return -xp.expm1(-gap) * _logistic(-z, xp)
 
 
-def blend_from_components(abs_vx, abs_vy, c=PAPER, xp=np):
+def blend_from_components(abs_vx, abs_vy, *, constants=PAPER, xp=np):
     """f~ of eq. 2.4 for the velocity (|v_x|, |v_y|): |alpha| = arctan(|v_y|/|v_x|) [-].
 
     Both angles come from arctan2 of the components, so the complement beta = arctan(|v_x|/|v_y|)
     is accurate even when v_x/v_y is below rounding of pi/2 (see :func:`_blend_from_angles`).
     """
-    return _blend_from_angles(xp.arctan2(abs_vy, abs_vx), xp.arctan2(abs_vx, abs_vy), c, xp)
+    return _blend_from_angles(xp.arctan2(abs_vy, abs_vx), xp.arctan2(abs_vx, abs_vy), constants, xp)
 
 
-def stall_blend(alpha, c=PAPER, xp=np):
+def stall_blend(alpha, *, constants=PAPER, xp=np):
     """Weight f~(|alpha|) of the attached-flow form in eq. 2.4 (1 attached, 0 separated).
 
     The paper's f renormalised to vanish at |alpha| = pi/2 (see module docstring).
     """
-    return _blend_folded(fold_attack_angle(alpha, xp), c, xp)
+    return _blend_folded(fold_attack_angle(alpha, xp), constants, xp)
 
 
-def stall_blend_slope_at_normal(c=PAPER):
+def stall_blend_slope_at_normal(*, constants=PAPER):
     """d f~ / d|alpha| at |alpha| = pi/2 [1/rad] (enters the exact Floquet rate, stability.py).
 
     Exactly -(2/delta_S) / (1 + exp(2 (pi/2 - alpha_S)/delta_S)), evaluated in logarithms so
     that it underflows to 0 (never overflows) for a narrow stall.
     """
-    x = 2.0 * (HALF_PI - c.alpha_s) / c.delta_s if c.delta_s > 1e-300 else math.inf
+    alpha_s, delta_s = constants.alpha_s, constants.delta_s
+    x = 2.0 * (HALF_PI - alpha_s) / delta_s if delta_s > 1e-300 else math.inf
     if x > 1400.0:
         return 0.0  # below the smallest float: exp(-1400) < 1e-600
     log_tail = -x - math.log1p(math.exp(-x)) if x > 0 else -math.log1p(math.exp(x))
-    return -math.exp(math.log(2.0) - math.log(c.delta_s) + log_tail)
+    return -math.exp(math.log(2.0) - math.log(delta_s) + log_tail)
 
 
-def skin_friction_drag(re, c=PAPER, xp=np):
+def skin_friction_drag(re, *, constants=PAPER, xp=np):
     """C_D^0(Re) = C_D^{0,FT} + C_D^{0,SF} / sqrt(Re): edgewise drag (eq. 2.4)."""
-    return c.c_d_0_ft + c.c_d_0_sf / xp.sqrt(re)
+    return constants.c_d_0_ft + constants.c_d_0_sf / xp.sqrt(re)
 
 
-def normal_drag(re, c=PAPER, xp=np):
+def normal_drag(re, *, constants=PAPER, xp=np):
     """C_D^{pi/2}(Re) = C_D^{pi/2,HR} + C_D^{pi/2,LR} / Re: plate in normal flow (eq. 2.4)."""
-    return c.c_d_pi2_hr + c.c_d_pi2_lr / xp.asarray(re, dtype=float)
+    return constants.c_d_pi2_hr + constants.c_d_pi2_lr / xp.asarray(re, dtype=float)
 
 
 # Private forms take an angle already folded onto (-pi/2, pi/2]; the public ones fold first.
@@ -153,35 +154,37 @@ def _blend_folded(a, c, xp):
     return _blend_from_angles(abs_a, HALF_PI - abs_a, c, xp)
 
 
-def attached_lift(alpha, c=PAPER, xp=np):
+def attached_lift(alpha, *, constants=PAPER, xp=np):
     """C_L^A = C_L^I sin(alpha), attached flow (eq. 2.4); odd in alpha."""
-    return _attached_lift(fold_attack_angle(alpha, xp), c, xp)
+    return _attached_lift(fold_attack_angle(alpha, xp), constants, xp)
 
 
-def attached_drag(alpha, re, c=PAPER, xp=np):
+def attached_drag(alpha, re, *, constants=PAPER, xp=np):
     """C_D^A = C_D^0(Re) + C_D^I sin^2(alpha), attached flow (eq. 2.4); even in alpha."""
-    return skin_friction_drag(re, c, xp) + c.c_d_i * xp.sin(fold_attack_angle(alpha, xp)) ** 2
+    return (skin_friction_drag(re, constants=constants, xp=xp)
+            + constants.c_d_i * xp.sin(fold_attack_angle(alpha, xp)) ** 2)
 
 
-def separated_lift(alpha, c=PAPER, xp=np):
+def separated_lift(alpha, *, constants=PAPER, xp=np):
     """C_L^S = C_L^{pi/4} sin(2 alpha), separated flow (eq. 2.4); odd in alpha."""
-    return _separated_lift(fold_attack_angle(alpha, xp), c, xp)
+    return _separated_lift(fold_attack_angle(alpha, xp), constants, xp)
 
 
-def separated_drag(alpha, re, c=PAPER, xp=np):
+def separated_drag(alpha, re, *, constants=PAPER, xp=np):
     """C_D^S = C_D^{pi/2}(Re) sin^2(alpha), separated flow (eq. 2.4); even in alpha."""
-    return normal_drag(re, c, xp) * xp.sin(fold_attack_angle(alpha, xp)) ** 2
+    return normal_drag(re, constants=constants, xp=xp) * xp.sin(fold_attack_angle(alpha, xp)) ** 2
 
 
-def lift_coefficient(alpha, re, c=PAPER, xp=np):
+def lift_coefficient(alpha, re, *, constants=PAPER, xp=np):
     """C_L(alpha, Re) of eq. 2.4 [-]; alpha [rad] any direction (lift does not depend on Re)."""
     del re  # the paper's lift does not depend on Re; kept for a uniform signature
     a = fold_attack_angle(alpha, xp)
-    f = _blend_folded(a, c, xp)
-    return f * _attached_lift(a, c, xp) + (1.0 - f) * _separated_lift(a, c, xp)
+    f = _blend_folded(a, constants, xp)
+    return f * _attached_lift(a, constants, xp) + (1.0 - f) * _separated_lift(a, constants, xp)
 
 
-def drag_coefficient(alpha, re, c=PAPER, xp=np):
+def drag_coefficient(alpha, re, *, constants=PAPER, xp=np):
     """C_D(alpha, Re) of eq. 2.4 [-]; alpha [rad] any direction, Re > 0."""
-    f = stall_blend(alpha, c, xp)
-    return f * attached_drag(alpha, re, c, xp) + (1.0 - f) * separated_drag(alpha, re, c, xp)
+    f = stall_blend(alpha, constants=constants, xp=xp)
+    return (f * attached_drag(alpha, re, constants=constants, xp=xp)
+            + (1.0 - f) * separated_drag(alpha, re, constants=constants, xp=xp))

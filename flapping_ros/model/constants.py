@@ -66,7 +66,32 @@ def check_constant(name, value):
 class AeroConstants:
     """The nine constants of eq. 2.4, validated on construction and immutable.
 
-    Use ``dataclasses.replace(c, c_l_pi4=1.2)`` (or :meth:`replace`) for a variant.
+    Use :meth:`replace` (or ``dataclasses.replace``) for a variant; ``PAPER`` (exported as
+    ``flapping_ros.PAPER_CONSTANTS``) holds the paper's values.
+
+    Parameters
+    ----------
+    alpha_s, delta_s : float
+        Stall angle alpha_S and width delta_S of the stall transition [rad].
+    c_l_i, c_d_0_ft, c_d_0_sf, c_d_i, c_l_pi4, c_d_pi2_hr, c_d_pi2_lr : float
+        C_L^I, C_D^{0,FT}, C_D^{0,SF}, C_D^I, C_L^{pi/4}, C_D^{pi/2,HR}, C_D^{pi/2,LR} [-].
+
+    Raises
+    ------
+    FlappingInputError
+        A value outside its range (:data:`CONSTANT_SPECS`), in one line.
+
+    Examples
+    --------
+    >>> from flapping_ros import AeroConstants, PAPER_CONSTANTS
+    >>> PAPER_CONSTANTS == AeroConstants(), PAPER_CONSTANTS.c_l_pi4
+    (True, 1.0)
+    >>> PAPER_CONSTANTS.replace(c_l_pi4=1.2).c_l_pi4
+    1.2
+    >>> AeroConstants(c_l_i=-1.0)                # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    flapping_ros.util.errors.FlappingInputError: c_l_i = -1 is out of range [0, 100] (...)
     """
 
     alpha_s: float = CONSTANT_SPECS['alpha_s'][0]

@@ -43,12 +43,12 @@ def attack_angle(vx, vy, xp=np):
     return fold_half_turn(xp.arctan2(vy, vx))
 
 
-def instantaneous_reynolds(vx, vy, re_f, amplitude, xp=np):
+def instantaneous_reynolds(vx, vy, amplitude, re_f, *, xp=np):
     """Re = (Re_f / A) |v'| (paper section 2.2)."""
     return (re_f / amplitude) * xp.hypot(vx, vy)
 
 
-def _force_products(vx, vy, re_f, amplitude, c, xp):
+def _force_products(vx, vy, amplitude, re_f, c, xp):
     """|v| C_L and |v| C_D of eq. 2.4, the 1/Re and 1/sqrt(Re) terms multiplied out (finite at v=0).
 
     The trigonometric functions of the folded attack angle are written with the components
@@ -60,7 +60,7 @@ def _force_products(vx, vy, re_f, amplitude, c, xp):
     speed = xp.hypot(vx, vy)
     inverse = (speed != 0) / (speed + (speed == 0))  # 1/|v|, and 0 at v = 0
     abs_vx, abs_vy = xp.abs(vx), xp.abs(vy)
-    f = blend_from_components(abs_vx, abs_vy, c, xp)
+    f = blend_from_components(abs_vx, abs_vy, constants=c, xp=xp)
     sin2 = (vy * inverse) ** 2
     speed_cl = (f * c.c_l_i * xp.copysign(1.0, vx) * vy
                 + (1.0 - f) * c.c_l_pi4 * 2.0 * vx * vy * inverse)
@@ -70,33 +70,34 @@ def _force_products(vx, vy, re_f, amplitude, c, xp):
     return speed_cl, f * speed_cd_attached + (1.0 - f) * speed_cd_separated
 
 
-def aero_forces(vx, vy, re_f, amplitude, c=PAPER, xp=np):
+def aero_forces(vx, vy, amplitude, re_f, *, constants=PAPER, xp=np):
     """Dimensionless lift and drag per unit span, each as (x, y) components.
 
     Returns ``(lift_x, lift_y, drag_x, drag_y)`` in units of rho l^3 f^2 (per unit span):
     lift 1/2 |v| C_L (v_y, -v_x), drag -1/2 |v| C_D (v_x, v_y) (eq. 2.3 with eq. 2.4).
     """
-    speed_cl, speed_cd = _force_products(vx, vy, re_f, amplitude, c, xp)
+    speed_cl, speed_cd = _force_products(vx, vy, amplitude, re_f, constants, xp)
     return 0.5 * speed_cl * vy, -0.5 * speed_cl * vx, -0.5 * speed_cd * vx, -0.5 * speed_cd * vy
 
 
-def horizontal_acceleration(t, vx, mass, amplitude, re_f, c=PAPER, xp=np):
+def horizontal_acceleration(t, vx, mass, amplitude, re_f, *, constants=PAPER, xp=np):
     """dv_x'/dt' of eq. 2.3 at time t' [periods] and speed v_x' [chords per period]."""
     vy = heave_velocity(t, amplitude, xp)
-    speed_cl, speed_cd = _force_products(vx, vy, re_f, amplitude, c, xp)
+    speed_cl, speed_cd = _force_products(vx, vy, amplitude, re_f, constants, xp)
     return (0.5 / mass) * (speed_cl * vy - speed_cd * vx)
 
 
-def equations_of_motion(t, state, mass, amplitude, re_f, c=PAPER):
+def equations_of_motion(t, state, mass, amplitude, re_f, *, constants=PAPER):
     """Right-hand side of eq. 2.3 for the state (x', v_x'); shaped for scipy's solve_ivp.
 
     ``state`` may be (2,) or (2, n) for a batch of plates.
     """
     vx = np.asarray(state[1], dtype=float)
-    return np.stack([vx, horizontal_acceleration(t, vx, mass, amplitude, re_f, c)])
+    return np.stack([vx, horizontal_acceleration(t, vx, mass, amplitude, re_f,
+                                                 constants=constants)])
 
 
-def stationary_growth_rate(t, mass, amplitude, re_f, c=PAPER):
+def stationary_growth_rate(t, mass, amplitude, re_f, *, constants=PAPER):
     """d(dv_x'/dt')/dv_x' at v_x' = 0: the linearised rate k(t') of the stationary state [1/period].
 
     Exact linearisation of eq. 2.3 about v_x = 0 (alpha = +-pi/2, where f~ = 0):
@@ -104,7 +105,8 @@ def stationary_growth_rate(t, mass, amplitude, re_f, c=PAPER):
     slope C_L'(pi/2) = f~'(pi/2) C_L^I - 2 C_L^{pi/4}. Section 5 keeps only 2 C_L^{pi/4}.
     """
     vy_abs = np.abs(heave_velocity(t, amplitude))
-    lift_slope = stall_blend_slope_at_normal(c) * c.c_l_i - 2.0 * c.c_l_pi4
+    c = constants
+    lift_slope = stall_blend_slope_at_normal(constants=c) * c.c_l_i - 2.0 * c.c_l_pi4
     return (vy_abs * (-lift_slope - c.c_d_pi2_hr) - c.c_d_pi2_lr * amplitude / re_f) / (2.0 * mass)
 
 

@@ -43,9 +43,10 @@ def fit_growth(t, v, max_factor=3.0, t_max=12.0, min_samples=4):
     return GrowthFit(float(tau), float(intercept), float(t[last - 1]), int(last))
 
 
-def fitted_tau_prime(mass, amplitude, re_f, c=PAPER, v0=PAPER_INITIAL_SPEED, t_max=12.0,
-                     max_factor=3.0, **run_options):
+def fitted_tau_prime(mass, amplitude, re_f, *, constants=PAPER, v0=PAPER_INITIAL_SPEED,
+                     t_max=12.0, max_factor=3.0, **run_options):
     """Brute-force tau': :func:`~flapping_ros.model.integrate.reference_run`, :func:`fit_growth`."""
     t_eval = np.arange(0.0, t_max + 0.25, 0.5)
-    run = reference_run(mass, amplitude, re_f, t_max, v0=v0, c=c, t_eval=t_eval, **run_options)
+    run = reference_run(mass, amplitude, re_f, t_max, v0=v0, constants=constants, t_eval=t_eval,
+                        **run_options)
     return fit_growth(run.t, run.y[1], max_factor=max_factor, t_max=t_max)

@@ -9,13 +9,17 @@
   the steps next to each stroke reversal in a stretched time (:func:`reversal_step`), so it
   stays fourth order near rest; the live rig uses it. :func:`rk4` is plain RK4 for batches.
 """
+from __future__ import annotations
+
 import dataclasses
 import math
+from functools import partial
 
 import numpy as np
+import numpy.typing as npt
 from scipy.integrate import solve_ivp
 
-from flapping_ros.model.constants import PAPER
+from flapping_ros.model.constants import PAPER, AeroConstants
 from flapping_ros.model.dynamics import ScalarMath, equations_of_motion, horizontal_acceleration
 from flapping_ros.model.inputs import check_inputs
 from flapping_ros.util.errors import FlappingInputError
@@ -109,18 +113,50 @@ def rk4(accel, t0, x0, v0, dt, n_steps, jacobian=None):
     return x, v
 
 
-def reference_run(mass, amplitude, re_f, t_end, v0=PAPER_INITIAL_SPEED, x0=0.0, t0=0.0,
-                  c=PAPER, t_eval=None, method='LSODA', rtol=REFERENCE_RTOL,
-                  atol=REFERENCE_ATOL, dense_output=False):
+def reference_run(mass: float, amplitude: float, re_f: float, t_end: float, *,
+                  v0: float = PAPER_INITIAL_SPEED, x0: float = 0.0, t0: float = 0.0,
+                  constants: AeroConstants = PAPER, t_eval: npt.ArrayLike | None = None,
+                  method: str = 'LSODA', rtol: float = REFERENCE_RTOL,
+                  atol: float = REFERENCE_ATOL, dense_output: bool = False):
     """Integrate eq. 2.3 from (x0, v0) at t0 to t_end [periods] with ``solve_ivp``.
 
-    Returns scipy's OdeResult (``t``, ``y`` = [x', v_x'], ``sol`` if dense_output).
+    The brute-force reference of every other solver (the paper's RelTol 1e-10, AbsTol 1e-9).
     The default LSODA switches to BDF where the problem is stiff (low Re_f, small M).
+
+    Parameters
+    ----------
+    mass, amplitude, re_f : float
+        M = (m + m11)/(rho l^2), A = a/l, Re_f = rho a f l/mu [-], each finite and > 0.
+    t_end : float
+        End time t' [periods].
+    v0, x0 : float, optional
+        Initial speed v_x' [chords per period] and position x' [chords].
+    t0 : float, optional
+        Start time t' [periods] (phase of the heave y' = A sin 2 pi t').
+    constants : AeroConstants, optional
+        The constants of eq. 2.4 (default: the paper's).
+    t_eval, method, rtol, atol, dense_output
+        Passed to :func:`scipy.integrate.solve_ivp`.
+
+    Returns
+    -------
+    scipy.integrate OdeResult
+        ``t`` [periods], ``y`` = [x' [chords], v_x' [chords per period]], ``sol`` if
+        ``dense_output``.
+
+    Examples
+    --------
+    >>> from flapping_ros import reference_run
+    >>> run = reference_run(1.0, 1.0, 1.0e4, 2.0, t_eval=[0.0, 1.0, 2.0])
+    >>> run.y.shape
+    (2, 3)
+    >>> bool(run.y[1, -1] > 0.01)                 # above Re_f* = 25 the plate speeds up
+    True
     """
     mass, amplitude, re_f = check_inputs(mass, amplitude, re_f)
-    result = solve_ivp(equations_of_motion, (t0, t_end), [x0, v0], method=method,
-                       t_eval=t_eval, rtol=rtol, atol=atol, dense_output=dense_output,
-                       args=(mass, amplitude, re_f, c))
+    result = solve_ivp(partial(equations_of_motion, constants=constants), (t0, t_end), [x0, v0],
+                       method=method, t_eval=t_eval, rtol=rtol, atol=atol,
+                       dense_output=dense_output, args=(mass, amplitude, re_f))
     if not result.success:
         raise RuntimeError(f'solve_ivp failed: {result.message}')
     return result
@@ -141,8 +177,8 @@ class SettledRun:
         return self.state != 'unsettled'
 
 
-def run_until_settled(mass, amplitude, re_f, v0=PAPER_INITIAL_SPEED, c=PAPER, rel_tol=1e-8,
-                      floor=None, max_strokes=20000, chunk=10, method='LSODA',
+def run_until_settled(mass, amplitude, re_f, *, v0=PAPER_INITIAL_SPEED, constants=PAPER,
+                      rel_tol=1e-8, floor=None, max_strokes=20000, chunk=10, method='LSODA',
                       rtol=REFERENCE_RTOL, atol=None):
     """Brute-force terminal state: integrate whole strokes with solve_ivp until settled.
 
@@ -163,7 +199,8 @@ def run_until_settled(mass, amplitude, re_f, v0=PAPER_INITIAL_SPEED, c=PAPER, re
     atol = min(REFERENCE_ATOL, 1e-6 * floor) if atol is None else float(atol)
 
     def rhs(t, y):
-        return (y[1], horizontal_acceleration(t, y[1], mass, amplitude, re_f, c, ScalarMath))
+        return (y[1], horizontal_acceleration(t, y[1], mass, amplitude, re_f, constants=constants,
+                                              xp=ScalarMath))
 
     state, averages, strokes, verdict = [0.0, float(v0)], [], 0, 'unsettled'
     while strokes < max_strokes:
@@ -240,10 +277,10 @@ class FixedStepStepper:
     ``amplitude``, ``re_f`` and ``constants`` may be changed between steps.
     """
 
-    def __init__(self, mass, amplitude, re_f, c=PAPER, dt=1e-3, v0=PAPER_INITIAL_SPEED,
-                 x0=0.0, t0=0.0):
+    def __init__(self, mass, amplitude, re_f, *, constants=PAPER, dt=1e-3,
+                 v0=PAPER_INITIAL_SPEED, x0=0.0, t0=0.0):
         self.mass, self.amplitude, self.re_f = check_inputs(mass, amplitude, re_f)
-        self.constants = c
+        self.constants = constants
         self.dt = check_step(dt)
         self.reset(v0=v0, x0=x0, t0=t0)
 
@@ -265,7 +302,7 @@ class FixedStepStepper:
 
     def _accel(self, t, v):
         return horizontal_acceleration(t, v, self.mass, self.amplitude, self.re_f,
-                                       self.constants, ScalarMath)
+                                       constants=self.constants, xp=ScalarMath)
 
     def step(self, n=1):
         """Advance ``n`` steps; returns (t', x', v_x').

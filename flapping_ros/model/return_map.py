@@ -14,12 +14,15 @@ also finds the pairs of branches just above a fold, :func:`terminal_state` answe
 v0 > 0 (the linear Floquet growth carries a tiny v0 to where the map is resolved), and both
 refuse inputs outside :data:`MASS_RATIO_LIMITS` / :data:`RE_F_LIMITS` in one line.
 """
+from __future__ import annotations
+
 import dataclasses
 import math
+from collections.abc import Callable
 
 import numpy as np
 
-from flapping_ros.model.constants import PAPER
+from flapping_ros.model.constants import PAPER, AeroConstants
 from flapping_ros.model.dynamics import ScalarMath, horizontal_acceleration
 from flapping_ros.model.inputs import check_inputs
 from flapping_ros.model.integrate import PAPER_INITIAL_SPEED, rk4
@@ -34,40 +37,41 @@ STEP_RATE_PRODUCT = 0.25
 SPEED_RANGE = (1e-4, 20.0)
 
 
-def rate_bound(speed, mass, amplitude, re_f, c=PAPER):
+def rate_bound(speed, mass, amplitude, re_f, *, constants=PAPER):
     """Estimate of max |d(dv_x'/dt')/dv_x'| for 0 < v_x' <= speed over a stroke [1/period].
 
     Central differences of eq. 2.3 at v_x' = speed and speed/2, at phases 0, 1/8 and 1/4 (the
     rate grows with |v|), and the linear low-Re drag C_D^{pi/2,LR} A / (2 M Re_f); vectorised.
     """
     speed = np.asarray(speed, dtype=float)
-    rates = [c.c_d_pi2_lr * amplitude / (2.0 * mass * re_f) + 0.0 * speed]
+    rates = [constants.c_d_pi2_lr * amplitude / (2.0 * mass * re_f) + 0.0 * speed]
     for v in (speed, 0.5 * speed):
         h = 1e-4 * np.maximum(v, 1e-6)
         for t in (0.0, 0.125, 0.25):
-            up = horizontal_acceleration(t, v + h, mass, amplitude, re_f, c)
-            down = horizontal_acceleration(t, v - h, mass, amplitude, re_f, c)
+            up = horizontal_acceleration(t, v + h, mass, amplitude, re_f, constants=constants)
+            down = horizontal_acceleration(t, v - h, mass, amplitude, re_f, constants=constants)
             rates.append(np.abs(up - down) / (2.0 * h))
     return np.max(np.stack(np.broadcast_arrays(*rates)), axis=0)
 
 
-def stretched_rate_bound(speed, mass, amplitude, re_f, c=PAPER):
+def stretched_rate_bound(speed, mass, amplitude, re_f, *, constants=PAPER):
     """Rate bound times the largest time stretch 1 + w, over speeds up to ``speed``."""
-    return np.max(np.stack([rate_bound(v, mass, amplitude, re_f, c)
+    return np.max(np.stack([rate_bound(v, mass, amplitude, re_f, constants=constants)
                             * (1.0 + time_warp(v, amplitude))
                             for v in (speed, 0.25 * speed, 0.0625 * speed)]), axis=0)
 
 
-def steps_needed(speed, mass, amplitude, re_f, c=PAPER, minimum=DEFAULT_STEPS):
+def steps_needed(speed, mass, amplitude, re_f, *, constants=PAPER, minimum=DEFAULT_STEPS):
     """Even number of RK4 steps per half stroke, (stretched) step x rate <= STEP_RATE_PRODUCT."""
-    bound = np.max(stretched_rate_bound(np.max(np.abs(speed)), mass, amplitude, re_f, c))
+    bound = np.max(stretched_rate_bound(np.max(np.abs(speed)), mass, amplitude, re_f,
+                                        constants=constants))
     # A narrow stall (delta_S below BLEND_WIDTH) is a steep step in the forces: the steps must
     # resolve it (measured: St off by 5e-4 at delta_S = 1e-3 with 200 steps, 6e-8 at 1e-2).
-    blend_steps = minimum * BLEND_WIDTH / c.delta_s
+    blend_steps = minimum * BLEND_WIDTH / constants.delta_s
     if blend_steps > MAX_STEPS:
         raise FlappingInputError(
-            f'delta_s = {c.delta_s:g} rad is too narrow a stall for the half-stroke map (it '
-            f'would need {blend_steps:.3g} RK4 steps per half stroke, limit {MAX_STEPS}); use '
+            f'delta_s = {constants.delta_s:g} rad is too narrow a stall for the half-stroke map '
+            f'(it would need {blend_steps:.3g} RK4 steps per half stroke, limit {MAX_STEPS}); use '
             f'delta_s >= {minimum * BLEND_WIDTH / MAX_STEPS:g} rad')
     minimum = max(minimum, int(math.ceil(blend_steps)))
     steps = int(_steps_for_bound(bound, minimum))
@@ -108,7 +112,7 @@ def time_warp(v0, amplitude):
     return MAX_WARP / (1.0 + (np.asarray(v0, dtype=float) / (2.0 * np.pi * amplitude)) ** 2)
 
 
-def half_stroke_map(v0, mass, amplitude, re_f, c=PAPER, n_steps=None, warp=None):
+def half_stroke_map(v0, mass, amplitude, re_f, *, constants=PAPER, n_steps=None, warp=None):
     """P(v0) = v_x'(1/2) from v_x'(0) = v0, and the mean speed 2 (x'(1/2) - x'(0)).
 
     All arguments broadcast (numpy arrays of any shape). Fixed-step RK4 with ``n_steps`` steps
@@ -120,14 +124,14 @@ def half_stroke_map(v0, mass, amplitude, re_f, c=PAPER, n_steps=None, warp=None)
         np.asarray(v0, dtype=float), np.asarray(mass, dtype=float),
         np.asarray(amplitude, dtype=float), np.asarray(re_f, dtype=float))
     if n_steps is None:
-        n_steps = steps_needed(v0, mass, amplitude, re_f, c)
+        n_steps = steps_needed(v0, mass, amplitude, re_f, constants=constants)
     if n_steps % 2:
         raise ValueError(f'n_steps must be even (to land on the stroke reversal), got {n_steps}')
     warp = time_warp(v0, amplitude) if warp is None else np.broadcast_to(warp, v0.shape)
     omega = 4.0 * np.pi
     if v0.size == 1:  # one plate: the same scheme on floats (ScalarMath), ~5x faster
         v, x = _half_stroke_map_scalar(float(v0.flat[0]), float(mass.flat[0]),
-                                       float(amplitude.flat[0]), float(re_f.flat[0]), c,
+                                       float(amplitude.flat[0]), float(re_f.flat[0]), constants,
                                        n_steps, float(warp.flat[0]))
         return np.full(v0.shape, v), np.full(v0.shape, x)
 
@@ -136,7 +140,8 @@ def half_stroke_map(v0, mass, amplitude, re_f, c=PAPER, n_steps=None, warp=None)
 
     def accel(s, v):
         t = s + warp * np.sin(omega * s) / omega
-        return horizontal_acceleration(t, v, mass, amplitude, re_f, c) * jacobian(s)
+        return (horizontal_acceleration(t, v, mass, amplitude, re_f, constants=constants)
+                * jacobian(s))
 
     x, v = rk4(accel, 0.0, np.zeros_like(v0), v0, 0.5 / n_steps, n_steps, jacobian)
     return v, 2.0 * x
@@ -152,7 +157,8 @@ def _half_stroke_map_scalar(v0, mass, amplitude, re_f, c, n_steps, warp):
 
     def accel(s, v):
         t = s + warp * sin(omega * s) / omega
-        return horizontal_acceleration(t, v, mass, amplitude, re_f, c, ScalarMath) * jacobian(s)
+        return (horizontal_acceleration(t, v, mass, amplitude, re_f, constants=c, xp=ScalarMath)
+                * jacobian(s))
 
     x, v = rk4(accel, 0.0, 0.0, v0, 0.5 / n_steps, n_steps, jacobian)
     return v, 2.0 * x
@@ -186,8 +192,8 @@ def _refine_roots(lo, hi, g_lo, g_hi, mass, amplitude, re_f, c, n_steps, iterati
     v = np.where((v > lo) & (v < hi), v, 0.5 * (lo + hi))
     for _ in range(iterations):
         h = 1e-7 * v
-        p, mean = half_stroke_map(np.stack([v, v + h]), mass, amplitude, re_f, c, n_steps,
-                                  warp=time_warp(v, amplitude))
+        p, mean = half_stroke_map(np.stack([v, v + h]), mass, amplitude, re_f, constants=c,
+                                  n_steps=n_steps, warp=time_warp(v, amplitude))
         g = p[0] - v
         slope = (p[1] - p[0]) / h
         done = np.abs(g) <= rtol * v
@@ -276,9 +282,11 @@ def _fold_pairs(speeds, ratio, evaluate):
     return out
 
 
-def flight_branches(mass, amplitude, re_f, c=PAPER, n_grid=48, n_steps=None,
-                    speed_range=SPEED_RANGE, progress=None):
-    """Every flight branch v* > 0 (stable and unstable), slowest first, as FlightBranch.
+def flight_branches(mass: float, amplitude: float, re_f: float, *,
+                    constants: AeroConstants = PAPER, n_grid: int = 48,
+                    n_steps: int | None = None, speed_range: tuple[float, float] = SPEED_RANGE,
+                    progress: Callable[[str], None] | None = None) -> list[FlightBranch]:
+    """Every flight branch v* > 0 (stable and unstable), slowest first.
 
     Searches P(v) - v for sign changes on ``n_grid`` log-spaced speeds in
     ``speed_range`` times A, with the sign at v -> 0+ taken from the exact stationary
@@ -287,22 +295,51 @@ def flight_branches(mass, amplitude, re_f, c=PAPER, n_grid=48, n_steps=None,
     Below Re_f = RE_F_FLOOR (stiff: the linear drag grows like 1/Re_f) the search is first
     made at RE_F_FLOOR: P rises strictly with Re_f at every speed (bifurcation module), so if
     P(v) < v for all v there, the same holds at every lower Re_f and there are no branches.
-    ``progress``: None or a callable taking one line of text, called at each stage.
+
+    Parameters
+    ----------
+    mass, amplitude, re_f : float
+        M = (m + m11)/(rho l^2), A = a/l, Re_f = rho a f l/mu [-], each finite and > 0.
+    constants : AeroConstants, optional
+        The constants of eq. 2.4 (default: the paper's).
+    n_grid : int, optional
+        Speeds on the search grid.
+    n_steps : int, optional
+        RK4 steps per half stroke (default: :func:`steps_needed`).
+    speed_range : (float, float), optional
+        Searched speeds relative to A.
+    progress : callable, optional
+        Called with one line of text at each stage (None: silent).
+
+    Returns
+    -------
+    list of FlightBranch
+        Each with ``speed_at_stroke_start`` and ``mean_speed`` U' [chords per period],
+        ``strouhal`` St = 2A/U' [-], ``re_u`` = Re_f U'/A [-], ``multiplier`` P'(v*) [-] and
+        ``stable`` (multiplier < 1). Empty if no flight state exists.
+
+    Examples
+    --------
+    >>> from flapping_ros import flight_branches
+    >>> [(round(b.strouhal, 2), b.stable) for b in flight_branches(1.0, 1.0, 1.0e4)]
+    [(0.19, True)]
+    >>> flight_branches(1.0, 1.0, 5.0)
+    []
     """
     mass, amplitude, re_f = check_solver_inputs(mass, amplitude, re_f)
     report = progress or (lambda text: None)
     if re_f < RE_F_FLOOR:
         report(f'checking for flight at Re_f = {RE_F_FLOOR:g} first (P rises with Re_f)')
-        if not flight_branches(mass, amplitude, RE_F_FLOOR, c, n_grid, n_steps, speed_range,
-                               progress):
+        if not flight_branches(mass, amplitude, RE_F_FLOOR, constants=constants, n_grid=n_grid,
+                               n_steps=n_steps, speed_range=speed_range, progress=progress):
             return []
     speeds = amplitude * np.geomspace(speed_range[0], speed_range[1], n_grid)
     if n_steps is None:
-        n_steps = steps_needed(speeds[-1], mass, amplitude, re_f, c)
+        n_steps = steps_needed(speeds[-1], mass, amplitude, re_f, constants=constants)
     report(f'Re_f = {re_f:g}: half-stroke map on {n_grid} speeds ({n_steps} RK4 steps each)')
-    p, _ = half_stroke_map(speeds, mass, amplitude, re_f, c, n_steps)
+    p, _ = half_stroke_map(speeds, mass, amplitude, re_f, constants=constants, n_steps=n_steps)
     g = p - speeds
-    lam0 = stationary_multiplier(mass, amplitude, re_f, c)
+    lam0 = stationary_multiplier(mass, amplitude, re_f, constants=constants)
     grid = np.concatenate([[0.0], speeds])
     g_grid = np.concatenate([[lam0 - 1.0], g])
     change = np.nonzero(np.sign(g_grid[:-1]) * np.sign(g_grid[1:]) < 0)[0]
@@ -314,11 +351,13 @@ def flight_branches(mass, amplitude, re_f, c=PAPER, n_grid=48, n_steps=None,
         lo = lo.copy()
         lo[at_zero] = hi[at_zero] * 1e-6
         g_lo = g_lo.copy()
-        p_lo, _ = half_stroke_map(lo[at_zero], mass, amplitude, re_f, c, n_steps)
+        p_lo, _ = half_stroke_map(lo[at_zero], mass, amplitude, re_f, constants=constants,
+                                  n_steps=n_steps)
         g_lo[at_zero] = p_lo - lo[at_zero]
     report('looking for fixed-point pairs between grid speeds (folds)')
     pairs = _fold_pairs(speeds, p / speeds,
-                        lambda v: half_stroke_map(v, mass, amplitude, re_f, c, n_steps)[0])
+                        lambda v: half_stroke_map(v, mass, amplitude, re_f, constants=constants,
+                                                  n_steps=n_steps)[0])
     if pairs:
         extra = np.array(pairs, dtype=float)
         lo, hi = np.concatenate([lo, extra[:, 0]]), np.concatenate([hi, extra[:, 1]])
@@ -326,7 +365,7 @@ def flight_branches(mass, amplitude, re_f, c=PAPER, n_grid=48, n_steps=None,
     if lo.size == 0:
         return []
     report(f'refining {lo.size} fixed point(s)')
-    roots, slopes, means = _refine_roots(lo, hi, g_lo, g_hi, mass, amplitude, re_f, c,
+    roots, slopes, means = _refine_roots(lo, hi, g_lo, g_hi, mass, amplitude, re_f, constants,
                                          n_steps, iterations=80)
     order = [int(i) for i in np.argsort(roots)]
     # one root per fixed point (brackets from the grid and from a fold pair can share a root)
@@ -365,8 +404,10 @@ class TerminalState:
         return 0.0 if self.branch is None else self.branch.mean_speed
 
 
-def terminal_state(mass, amplitude, re_f, c=PAPER, v0=PAPER_INITIAL_SPEED,
-                   n_steps=None, progress=None):
+def terminal_state(mass: float, amplitude: float, re_f: float, *,
+                   constants: AeroConstants = PAPER, v0: float = PAPER_INITIAL_SPEED,
+                   n_steps: int | None = None,
+                   progress: Callable[[str], None] | None = None) -> TerminalState:
     """The state reached from v_x'(0) = v0 > 0 (paper: 0.01), without long integration.
 
     P is increasing, so the orbit from v0 moves monotonically (stroke to stroke) to the nearest
@@ -385,13 +426,43 @@ def terminal_state(mass, amplitude, re_f, c=PAPER, v0=PAPER_INITIAL_SPEED,
     reaches what the orbit from v_lin reaches, and a decaying one the stationary state.
     If the check fails (Re_f within ~1e-6 relative of Re_f*, where a branch can pass below
     v_lin), the state is reported as undetermined rather than guessed.
+
+    Parameters
+    ----------
+    mass, amplitude, re_f : float
+        M = (m + m11)/(rho l^2), A = a/l, Re_f = rho a f l/mu [-], each finite and > 0.
+    constants : AeroConstants, optional
+        The constants of eq. 2.4 (default: the paper's).
+    v0 : float, optional
+        Initial speed v_x'(0) [chords per period], > 0.
+    n_steps : int, optional
+        RK4 steps per half stroke (default: :func:`steps_needed`).
+    progress : callable, optional
+        Called with one line of text at each stage (None: silent).
+
+    Returns
+    -------
+    TerminalState
+        ``branch`` (the FlightBranch reached, None if stationary), ``strouhal`` St [-] (inf
+        stationary, nan undetermined), ``mean_speed`` U' [chords per period],
+        ``stationary_stable``, ``stationary_multiplier`` lambda_0 [-], ``all_branches``.
+
+    Examples
+    --------
+    >>> from flapping_ros import terminal_state
+    >>> state = terminal_state(1.0, 1.0, 1.0e4)
+    >>> state.stationary_stable, state.branch.stable, round(state.strouhal, 2)
+    (False, True, 0.19)
+    >>> terminal_state(1.0, 1.0, 5.0).strouhal
+    inf
     """
     if not (math.isfinite(v0) and v0 > 0):
         raise FlappingInputError(f'initial speed v0 must be finite and > 0, got {v0!r}')
     mass, amplitude, re_f = check_solver_inputs(mass, amplitude, re_f)
-    branches = flight_branches(mass, amplitude, re_f, c, n_steps=n_steps, progress=progress)
-    log_lam0 = float(stationary_log_multiplier(mass, amplitude, re_f, c))
-    lam0 = stationary_multiplier(mass, amplitude, re_f, c)
+    branches = flight_branches(mass, amplitude, re_f, constants=constants, n_steps=n_steps,
+                               progress=progress)
+    log_lam0 = float(stationary_log_multiplier(mass, amplitude, re_f, constants=constants))
+    lam0 = stationary_multiplier(mass, amplitude, re_f, constants=constants)
     if not branches and log_lam0 < 0.0:
         # No flight state and v = 0 attracts: P(v) < v everywhere (P(v) > v would need a
         # fixed point above v, as P(v) < v for fast plates), so every orbit decays.
@@ -400,7 +471,8 @@ def terminal_state(mass, amplitude, re_f, c=PAPER, v0=PAPER_INITIAL_SPEED,
     linear = None
     start = v0
     if v0 < v_lin:
-        p_lin, _ = half_stroke_map(v_lin, mass, amplitude, re_f, c, n_steps)
+        p_lin, _ = half_stroke_map(v_lin, mass, amplitude, re_f, constants=constants,
+                                   n_steps=n_steps)
         log_ratio = math.log(float(p_lin) / v_lin) if p_lin > 0 else -math.inf
         same_side = log_lam0 != 0.0 and log_ratio * log_lam0 > 0.0
         # the nonlinear correction is small, or it pushes the same way as the linear rate
@@ -415,7 +487,7 @@ def terminal_state(mass, amplitude, re_f, c=PAPER, v0=PAPER_INITIAL_SPEED,
         if log_lam0 < 0.0:
             return TerminalState(lam0 < 1.0, lam0, None, tuple(branches), linear)
         start = v_lin
-    p0, _ = half_stroke_map(start, mass, amplitude, re_f, c, n_steps)
+    p0, _ = half_stroke_map(start, mass, amplitude, re_f, constants=constants, n_steps=n_steps)
     speeds = [b.speed_at_stroke_start for b in branches]
     reached = None
     if p0 > start:
@@ -447,8 +519,8 @@ def _group_by_steps(steps):
             for level in np.unique(levels)}
 
 
-def terminal_states_batch(mass, amplitude, re_f, c=PAPER, v0=PAPER_INITIAL_SPEED, n_grid=16,
-                          speed_range=SPEED_RANGE, n_steps=None):
+def terminal_states_batch(mass, amplitude, re_f, *, constants=PAPER, v0=PAPER_INITIAL_SPEED,
+                          n_grid=16, speed_range=SPEED_RANGE, n_steps=None):
     """Terminal state reached from v_x'(0) = v0 for every (M, A, Re_f), in vectorised batches.
 
     Same rule as :func:`terminal_state`: P is increasing, so the plate moves stroke by stroke
@@ -467,17 +539,18 @@ def terminal_states_batch(mass, amplitude, re_f, c=PAPER, v0=PAPER_INITIAL_SPEED
     if not (math.isfinite(v0) and 0 < v0 < np.min(top)):
         raise FlappingInputError(
             f'initial speed v0 must be > 0 and below {speed_range[1]:g} A, got {v0!r}')
-    lam0 = np.exp(stationary_log_multiplier(m, a, r, c))
+    lam0 = np.exp(stationary_log_multiplier(m, a, r, constants=constants))
     strouhal, mean_speed, multiplier = (np.full(m.size, np.nan) for _ in range(3))
     if n_steps is None:
-        groups = _group_by_steps(_steps_for_bound(stretched_rate_bound(top, m, a, r, c)))
+        groups = _group_by_steps(_steps_for_bound(stretched_rate_bound(top, m, a, r,
+                                                                       constants=constants)))
     else:
         groups = {int(n_steps): np.arange(m.size)}
     fraction = np.linspace(0.0, 1.0, n_grid)[None, :]
     for steps_here, idx in groups.items():
         mi, ai, ri = m[idx, None], a[idx, None], r[idx, None]
         speeds = v0 * (top[idx, None] / v0) ** fraction  # speeds[:, 0] == v0
-        p, _ = half_stroke_map(speeds, mi, ai, ri, c, steps_here)
+        p, _ = half_stroke_map(speeds, mi, ai, ri, constants=constants, n_steps=steps_here)
         g = p - speeds
         up = g[:, 0] > 0
         crossing = g[:, 1:] <= 0
@@ -493,13 +566,13 @@ def terminal_states_batch(mass, amplitude, re_f, c=PAPER, v0=PAPER_INITIAL_SPEED
         tiny = ~up & ~stationary
         if np.any(tiny):
             lo[tiny], hi[tiny] = 1e-6 * v0, v0
-            p_tiny, _ = half_stroke_map(lo[tiny], mi[tiny, 0], ai[tiny, 0], ri[tiny, 0], c,
-                                        steps_here)
+            p_tiny, _ = half_stroke_map(lo[tiny], mi[tiny, 0], ai[tiny, 0], ri[tiny, 0],
+                                        constants=constants, n_steps=steps_here)
             g_lo[tiny], g_hi[tiny] = p_tiny - lo[tiny], g[tiny, 0]
         sel = np.nonzero(np.isfinite(lo))[0]
         if sel.size:
             _, slopes, means = _refine_roots(lo[sel], hi[sel], g_lo[sel], g_hi[sel], mi[sel, 0],
-                                             ai[sel, 0], ri[sel, 0], c, steps_here)
+                                             ai[sel, 0], ri[sel, 0], constants, steps_here)
             target = idx[sel]
             multiplier[target] = slopes
             mean_speed[target] = means

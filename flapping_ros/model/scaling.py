@@ -14,8 +14,27 @@ from flapping_ros.util.errors import FlappingInputError, require_positive_finite
 class RigDimensions:
     """The rig's size and fluid, which turn dimensionless outputs into SI values.
 
-    chord l [m], span s [m], flapping frequency f [Hz], fluid density rho [kg/m^3].
     Defaults: a 5 cm x 25 cm plate flapping at 1 Hz in water.
+
+    Parameters
+    ----------
+    chord : float
+        Chord l [m].
+    span : float
+        Span s [m].
+    frequency : float
+        Flapping frequency f [Hz].
+    density : float
+        Fluid density rho [kg/m^3].
+
+    Examples
+    --------
+    >>> from flapping_ros import RigDimensions
+    >>> rig = RigDimensions()
+    >>> rig.speed_scale                           # l f [m/s] per chord per period
+    0.05
+    >>> round(rig.viscosity(1.0, 2500.0), 12)     # mu = rho a f l / Re_f [Pa s]: water
+    0.001
     """
 
     chord: float = 0.05

@@ -15,13 +15,16 @@ linearised dynamics, not only in the "steady v_y = 4af" approximation it was der
 It becomes an approximation when the stall is broad enough to reach 90 deg (large
 delta_S or alpha_S), and tau' always describes only the early, linear growth or decay.
 """
+from __future__ import annotations
+
 import math
 
 import numpy as np
+import numpy.typing as npt
 
 from flapping_ros.model.bracketing import solve_bracketed
 from flapping_ros.model.coefficients import stall_blend_slope_at_normal
-from flapping_ros.model.constants import PAPER
+from flapping_ros.model.constants import PAPER, AeroConstants
 from flapping_ros.model.dynamics import stationary_growth_rate
 from flapping_ros.model.inputs import check_inputs
 
@@ -29,7 +32,7 @@ from flapping_ros.model.inputs import check_inputs
 _NODES, _WEIGHTS = np.polynomial.legendre.leggauss(64)
 
 
-def stationary_log_multiplier(mass, amplitude, re_f, c=PAPER):
+def stationary_log_multiplier(mass, amplitude, re_f, *, constants=PAPER):
     """ln lambda_0 = integral over a half stroke of the linearised rate k(t'), by quadrature.
 
     Vectorised over mass, amplitude, re_f. Independent of the closed form below.
@@ -41,7 +44,7 @@ def stationary_log_multiplier(mass, amplitude, re_f, c=PAPER):
         tt = t.reshape((-1,) + (1,) * len(shape))
         k = stationary_growth_rate(tt, np.asarray(mass, dtype=float),
                                    np.asarray(amplitude, dtype=float),
-                                   np.asarray(re_f, dtype=float), c)
+                                   np.asarray(re_f, dtype=float), constants=constants)
         total = total + 0.125 * np.tensordot(_WEIGHTS, k, axes=(0, 0))
     return total
 
@@ -50,43 +53,95 @@ def stationary_log_multiplier(mass, amplitude, re_f, c=PAPER):
 _LOG_FLOAT_MAX = math.log(np.finfo(float).max)
 
 
-def stationary_multiplier(mass, amplitude, re_f, c=PAPER):
+def stationary_multiplier(mass, amplitude, re_f, *, constants=PAPER):
     """Half-stroke Floquet multiplier lambda_0 of v_x' = 0 (< 1: stationary state stable).
 
     ``inf`` (without an overflow warning) when ln lambda_0 > 709.78, i.e. the multiplier
     exceeds the largest float; :func:`stationary_log_multiplier` gives its logarithm.
     """
-    log_mult = float(stationary_log_multiplier(*check_inputs(mass, amplitude, re_f), c))
+    log_mult = float(stationary_log_multiplier(*check_inputs(mass, amplitude, re_f),
+                                               constants=constants))
     return math.inf if log_mult > _LOG_FLOAT_MAX else math.exp(log_mult)
 
 
-def tau_prime(mass, amplitude, re_f, c=PAPER):
+def tau_prime(mass: npt.ArrayLike, amplitude: npt.ArrayLike, re_f: npt.ArrayLike, *,
+              constants: AeroConstants = PAPER) -> float | np.ndarray:
     """Exact growth (> 0) or decay (< 0) time of the stationary state tau' [periods].
 
-    From the Floquet multiplier; vectorised. inf exactly at the critical Re_f.
+    From the half-stroke Floquet multiplier lambda_0 of v_x' = 0: tau' = 1 / (2 ln lambda_0)
+    (section 5; equals eq. 5.3 when the stall blend has no slope at 90 deg).
+
+    Parameters
+    ----------
+    mass, amplitude, re_f : float or array_like
+        M = (m + m11)/(rho l^2), A = a/l, Re_f = rho a f l/mu [-]; numpy broadcasting.
+    constants : AeroConstants, optional
+        The constants of eq. 2.4 (default: the paper's).
+
+    Returns
+    -------
+    float or numpy.ndarray
+        tau' [periods] (a float for scalar inputs): > 0 the stationary state is unstable
+        (speeds grow like exp(t'/tau')), < 0 it is stable; inf exactly at Re_f*.
+
+    Examples
+    --------
+    >>> from flapping_ros import tau_prime
+    >>> round(tau_prime(1.0, 1.0, 1.0e5), 4)     # eq. 5.3: 1 / (2 (0.2 - 20/4e5))
+    2.5006
+    >>> round(tau_prime(1.0, 1.0, 10.0), 4)      # below Re_f* = 25: decay
+    -1.6667
+    >>> tau_prime(1.0, [0.5, 1.0], 1.0e5).shape
+    (2,)
     """
-    log_mult = np.asarray(stationary_log_multiplier(mass, amplitude, re_f, c), dtype=float)
+    log_mult = np.asarray(stationary_log_multiplier(mass, amplitude, re_f, constants=constants),
+                          dtype=float)
     with np.errstate(divide='ignore'):
         result = np.where(log_mult == 0.0, np.inf, 0.5 / np.where(log_mult == 0, 1, log_mult))
     return result if result.ndim else float(result)
 
 
-def exact_lift_slope_term(c=PAPER):
+def exact_lift_slope_term(*, constants=PAPER):
     """-C_L'(pi/2) = 2 C_L^{pi/4} - f~'(pi/2) C_L^I: the exact destabilising lift slope."""
-    return 2.0 * c.c_l_pi4 - stall_blend_slope_at_normal(c) * c.c_l_i
+    return (2.0 * constants.c_l_pi4
+            - stall_blend_slope_at_normal(constants=constants) * constants.c_l_i)
 
 
-def critical_re_f(c=PAPER):
-    """Exact Re_f* where tau' changes sign (independent of M and A); inf if never unstable."""
-    excess = exact_lift_slope_term(c) - c.c_d_pi2_hr
-    return c.c_d_pi2_lr / (4.0 * excess) if excess > 0 else math.inf
+def critical_re_f(*, constants: AeroConstants = PAPER) -> float:
+    """Exact critical Re_f* where tau' changes sign (independent of M and A).
+
+    Closed form of the Floquet multiplier: C_D^{pi/2,LR} / (4 (-C_L'(pi/2) - C_D^{pi/2,HR})),
+    eq. 5.2 with the exact lift slope (:func:`exact_lift_slope_term`).
+
+    Parameters
+    ----------
+    constants : AeroConstants, optional
+        The constants of eq. 2.4 (default: the paper's).
+
+    Returns
+    -------
+    float
+        Re_f* [-]: the stationary plate is stable below it, unstable above; inf if it is
+        never unstable.
+
+    Examples
+    --------
+    >>> from flapping_ros import critical_re_f, PAPER_CONSTANTS
+    >>> round(critical_re_f(), 6)                # eq. 5.2: 20 / (4 (2 - 1.8))
+    25.0
+    >>> round(critical_re_f(constants=PAPER_CONSTANTS.replace(c_d_pi2_lr=40.0)), 6)
+    50.0
+    """
+    excess = exact_lift_slope_term(constants=constants) - constants.c_d_pi2_hr
+    return constants.c_d_pi2_lr / (4.0 * excess) if excess > 0 else math.inf
 
 
-def tau_prime_eq_5_3(mass, amplitude, re_f, c=PAPER):
+def tau_prime_eq_5_3(mass, amplitude, re_f, *, constants=PAPER):
     """The paper's closed form eq. 5.3.
 
     1/tau' = 2A/M [2C_L^{pi/4} - C_D^{pi/2,HR} - C_D^{pi/2,LR}/(4Re_f)].
     """
+    c = constants
     rate = 2.0 * np.asarray(amplitude, dtype=float) / mass * (
         2.0 * c.c_l_pi4 - c.c_d_pi2_hr - c.c_d_pi2_lr / (4.0 * np.asarray(re_f, dtype=float)))
     return _inverse(rate)
@@ -100,30 +155,51 @@ def _inverse(rate):
     return result if result.ndim else float(result)
 
 
-def tau_prime_star_eq_5_3(mass, amplitude, c=PAPER):
+def tau_prime_star_eq_5_3(mass, amplitude, *, constants=PAPER):
     """High-Re_f limit of eq. 5.3: tau'* = M / (2A (2 C_L^{pi/4} - C_D^{pi/2,HR})) (= 2.5 M/A)."""
     return _inverse(2.0 * np.asarray(amplitude, dtype=float) / mass
-                    * (2.0 * c.c_l_pi4 - c.c_d_pi2_hr))
+                    * (2.0 * constants.c_l_pi4 - constants.c_d_pi2_hr))
 
 
-def critical_re_f_eq_5_2(c=PAPER):
+def critical_re_f_eq_5_2(*, constants=PAPER):
     """The paper's eq. 5.2: Re_f* = C_D^{pi/2,LR} / (4 (2 C_L^{pi/4} - C_D^{pi/2,HR})) (= 25)."""
-    excess = 2.0 * c.c_l_pi4 - c.c_d_pi2_hr
-    return c.c_d_pi2_lr / (4.0 * excess) if excess > 0 else math.inf
+    excess = 2.0 * constants.c_l_pi4 - constants.c_d_pi2_hr
+    return constants.c_d_pi2_lr / (4.0 * excess) if excess > 0 else math.inf
 
 
 #: Re_f searched for the sign change of tau'.
 CRITICAL_SEARCH = (1.0e-3, 1.0e9)
 
 
-def floquet_critical_re_f(mass, amplitude, c=PAPER, bounds=CRITICAL_SEARCH):
+def floquet_critical_re_f(mass: npt.ArrayLike, amplitude: npt.ArrayLike, *,
+                          constants: AeroConstants = PAPER,
+                          bounds: tuple[float, float] = CRITICAL_SEARCH) -> float | np.ndarray:
     """Re_f* [-] where the exact Floquet tau'(M, A, Re_f) changes sign, for each (M, A).
 
     Root of ln lambda_0(Re_f) (:func:`flapping_ros.model.stability.stationary_log_multiplier`,
-    increasing in Re_f) solved in log Re_f to ~1e-13; vectorised and broadcast over mass and
-    amplitude. inf where the stationary state stays stable up to ``bounds[1]``, 0 where it is
-    unstable already at ``bounds[0]``. An independent check of eq. 5.2 and of
-    :func:`flapping_ros.model.stability.critical_re_f`.
+    increasing in Re_f, by quadrature) solved in log Re_f to ~1e-13; an independent check of
+    eq. 5.2 and of :func:`flapping_ros.model.stability.critical_re_f`.
+
+    Parameters
+    ----------
+    mass, amplitude : float or array_like
+        M and A [-]; numpy broadcasting.
+    constants : AeroConstants, optional
+        The constants of eq. 2.4 (default: the paper's).
+    bounds : (float, float), optional
+        Re_f searched.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        Re_f* [-] shaped like the broadcast inputs: inf where the stationary state stays
+        stable up to ``bounds[1]``, 0 where it is unstable already at ``bounds[0]``.
+
+    Examples
+    --------
+    >>> from flapping_ros import floquet_critical_re_f
+    >>> [round(float(r), 6) for r in floquet_critical_re_f([0.5, 2.0], 1.0)]
+    [25.0, 25.0]
     """
     mass, amplitude = np.broadcast_arrays(np.asarray(mass, dtype=float),
                                           np.asarray(amplitude, dtype=float))
@@ -131,7 +207,7 @@ def floquet_critical_re_f(mass, amplitude, c=PAPER, bounds=CRITICAL_SEARCH):
     m, a = mass.ravel(), amplitude.ravel()
 
     def log_multiplier(x, idx):
-        return stationary_log_multiplier(m[idx], a[idx], np.exp(x), c)
+        return stationary_log_multiplier(m[idx], a[idx], np.exp(x), constants=constants)
 
     lo = np.full(m.size, math.log(bounds[0]))
     hi = np.full(m.size, math.log(bounds[1]))

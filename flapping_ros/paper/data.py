@@ -42,27 +42,30 @@ class CoefficientMaps:
     drag: np.ndarray
 
 
-def coefficient_maps(c=PAPER, n_alpha=181, n_re=161, re_range=(10.0, 1.0e5)):
+def coefficient_maps(*, constants=PAPER, n_alpha=181, n_re=161, re_range=(10.0, 1.0e5)):
     """Fig. 2(b, c): eq. 2.4 on alpha in [0, 90 deg] and log-spaced Re."""
     alpha = np.linspace(0.0, 0.5 * math.pi, n_alpha)
     re = np.geomspace(*re_range, n_re)
     aa, rr = np.meshgrid(alpha, re)
-    return CoefficientMaps(alpha, re, lift_coefficient(aa, rr, c), drag_coefficient(aa, rr, c))
+    return CoefficientMaps(alpha, re, lift_coefficient(aa, rr, constants=constants),
+                           drag_coefficient(aa, rr, constants=constants))
 
 
-def transects(c=PAPER, re=TRANSECT_RE, n_alpha=361):
+def transects(*, constants=PAPER, re=TRANSECT_RE, n_alpha=361):
     """Fig. 2(d, e): C_L, C_D at one Re with the attached and separated forms of eq. 2.4."""
     alpha = np.linspace(0.0, 0.5 * math.pi, n_alpha)
     return {
         're': float(re), 'alpha': alpha,
-        'lift': lift_coefficient(alpha, re, c), 'drag': drag_coefficient(alpha, re, c),
-        'lift_attached': attached_lift(alpha, c), 'lift_separated': separated_lift(alpha, c),
-        'drag_attached': attached_drag(alpha, re, c),
-        'drag_separated': separated_drag(alpha, re, c),
+        'lift': lift_coefficient(alpha, re, constants=constants),
+        'drag': drag_coefficient(alpha, re, constants=constants),
+        'lift_attached': attached_lift(alpha, constants=constants),
+        'lift_separated': separated_lift(alpha, constants=constants),
+        'drag_attached': attached_drag(alpha, re, constants=constants),
+        'drag_separated': separated_drag(alpha, re, constants=constants),
     }
 
 
-def equilibrium_angles(re, c=PAPER, n_scan=2000):
+def equilibrium_angles(re, *, constants=PAPER, n_scan=2000):
     """Fig. 2(f): attack angles in (0, 90 deg) [rad] where C_L/C_D = cot(alpha) at this Re.
 
     Roots of C_L sin(alpha) - C_D cos(alpha) (the horizontal force balance of the paper's
@@ -70,8 +73,8 @@ def equilibrium_angles(re, c=PAPER, n_scan=2000):
     out.
     """
     def balance(alpha):
-        return lift_coefficient(alpha, re, c) * np.sin(alpha) - drag_coefficient(alpha, re, c) \
-            * np.cos(alpha)
+        return (lift_coefficient(alpha, re, constants=constants) * np.sin(alpha)
+                - drag_coefficient(alpha, re, constants=constants) * np.cos(alpha))
 
     grid = np.linspace(1e-4, 0.5 * math.pi - 1e-4, n_scan)
     values = balance(grid)
@@ -84,7 +87,7 @@ def equilibrium_angles(re, c=PAPER, n_scan=2000):
 # --- Fig. 3 -------------------------------------------------------------------------------
 def _trajectory(mass, amplitude, re_f, t_end, v0, c, per_period):
     t_eval = np.linspace(0.0, t_end, int(round(t_end * per_period)) + 1)
-    run = reference_run(mass, amplitude, re_f, t_end, v0=v0, c=c, t_eval=t_eval)
+    run = reference_run(mass, amplitude, re_f, t_end, v0=v0, constants=c, t_eval=t_eval)
     return run.t, run.y[0], run.y[1]
 
 
@@ -99,11 +102,11 @@ class Trajectories:
     fits: list               # GrowthFit per Re_f (early-time line through ln v_x')
 
 
-def trajectories(mass=1.0, amplitude=1.0, re_f=TRAJECTORY_RE_F, t_end=30.0, c=PAPER,
+def trajectories(mass=1.0, amplitude=1.0, re_f=TRAJECTORY_RE_F, t_end=30.0, *, constants=PAPER,
                  v0=PAPER_INITIAL_SPEED, per_period=40, workers=None, progress=True):
     """Reference runs for each Re_f (on every core) and their early-time growth fits."""
     re_f = np.asarray(re_f, dtype=float)
-    tasks = [(mass, amplitude, float(r), t_end, v0, c, per_period) for r in re_f[::-1]]
+    tasks = [(mass, amplitude, float(r), t_end, v0, constants, per_period) for r in re_f[::-1]]
     bar = Progress(len(tasks), 'Fig. 3 trajectories', enabled=progress)
     try:
         runs = map_tasks(_trajectory, tasks, workers=workers, progress=bar)[::-1]
@@ -115,7 +118,7 @@ def trajectories(mass=1.0, amplitude=1.0, re_f=TRAJECTORY_RE_F, t_end=30.0, c=PA
 
 
 def _fit_task(mass, amplitude, re_f, c, v0):
-    return fitted_tau_prime(mass, amplitude, re_f, c, v0=v0).tau_prime
+    return fitted_tau_prime(mass, amplitude, re_f, constants=c, v0=v0).tau_prime
 
 
 @dataclasses.dataclass
@@ -138,19 +141,21 @@ class TerminalCurve:
         return path
 
 
-def terminal_curve(mass=1.0, amplitude=1.0, re_f_range=(10.0, 1.0e5), n=121, c=PAPER,
+def terminal_curve(mass=1.0, amplitude=1.0, re_f_range=(10.0, 1.0e5), *, n=121, constants=PAPER,
                    v0=PAPER_INITIAL_SPEED, n_fits=13, workers=None, progress=True):
     """St, Re_U (from v_x'(0) = v0) and tau' over log-spaced Re_f; tau' also fitted to runs."""
     re_f = np.geomspace(*re_f_range, n)
-    batch = terminal_states_batch(mass, amplitude, re_f, c, v0)
+    batch = terminal_states_batch(mass, amplitude, re_f, constants=constants, v0=v0)
     fit_re_f = np.geomspace(*re_f_range, n_fits)
     bar = Progress(n_fits, 'Fig. 3 tau\' fits', enabled=progress)
     try:
-        fitted = map_tasks(_fit_task, [(mass, amplitude, float(r), c, v0) for r in fit_re_f],
+        fitted = map_tasks(_fit_task,
+                           [(mass, amplitude, float(r), constants, v0) for r in fit_re_f],
                            workers=workers, progress=bar)
     finally:
         bar.close()
     return TerminalCurve(re_f, np.asarray(batch.strouhal), np.asarray(batch.re_u),
                          np.asarray(batch.mean_speed),
-                         np.asarray(tau_prime(mass, amplitude, re_f, c)), fit_re_f,
+                         np.asarray(tau_prime(mass, amplitude, re_f, constants=constants)),
+                         fit_re_f,
                          np.asarray(fitted, dtype=float))

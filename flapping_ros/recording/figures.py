@@ -96,7 +96,7 @@ def model_curve(mass, amplitude, constants, re_f_values):
     """The model's terminal St at each Re_f (from v_x'(0) = 0.01; inf where stationary)."""
     from flapping_ros.model.return_map import terminal_states_batch
     return np.asarray(terminal_states_batch(mass, amplitude, np.asarray(re_f_values, float),
-                                            constants).strouhal, dtype=float)
+                                            constants=constants).strouhal, dtype=float)
 
 
 def strouhal_figure(analysis, path, progress=None, curve_points=CURVE_POINTS):
@@ -122,7 +122,7 @@ def strouhal_figure(analysis, path, progress=None, curve_points=CURVE_POINTS):
             fly = np.isfinite(st)
             axis.semilogx(grid[fly], st[fly], '-', lw=1, color=f'C{n}',
                           label=f'model, M={mass:g}, A={amplitude:g}')
-        critical = {critical_re_f(constants) for _, _, constants in groups}
+        critical = {critical_re_f(constants=constants) for _, _, constants in groups}
         for value in critical:
             if low <= value <= high:
                 axis.axvline(value, color='0.5', ls=':', lw=1)

@@ -80,7 +80,7 @@ def _oscillation_ratio(mass, amplitude, re_f, constants, v0, strokes):
     """beta = half the peak-to-peak of v_x' over the last stroke, over |mean v_x'|."""
     from flapping_ros.model.integrate import reference_run
 
-    run = reference_run(mass, amplitude, re_f, float(strokes), v0=v0, c=constants,
+    run = reference_run(mass, amplitude, re_f, float(strokes), v0=v0, constants=constants,
                         dense_output=True)
     t = np.linspace(strokes - 1.0, float(strokes), 801)
     v = run.sol(t)[1]

@@ -401,10 +401,10 @@ def predict(parameters, initial_speed):
 
     c = parameters.constants()
     m, a, r = parameters.mass, parameters.amplitude, parameters.re_f
-    tau = float(tau_prime(m, a, r, c))
+    tau = float(tau_prime(m, a, r, constants=c))
     v0 = max(abs(initial_speed), 1e-200) if initial_speed is not None and \
         math.isfinite(initial_speed) else 0.01
-    return tau, terminal_state(m, a, r, c, v0=v0)
+    return tau, terminal_state(m, a, r, constants=c, v0=v0)
 
 
 @dataclasses.dataclass

@@ -80,7 +80,7 @@ class LiveRig:
         self.steps = 0
         self.resets = 0
         self._stepper = FixedStepStepper(settings['mass'], settings['amplitude'],
-                                         settings['re_f'], settings.constants, dt=self.dt,
+                                         settings['re_f'], constants=settings.constants, dt=self.dt,
                                          v0=settings['initial_speed'])
         self._set_scales(settings)
         self.stroke_average = StrokeAverage()
@@ -177,8 +177,8 @@ class LiveRig:
         t, x, vx = st.t, st.x, st.vx
         y = heave_position(t, amplitude, ScalarMath)
         vy = heave_velocity(t, amplitude, ScalarMath)
-        lift_x, lift_y, drag_x, drag_y = aero_forces(vx, vy, st.re_f, amplitude,
-                                                     self._constants, ScalarMath)
+        lift_x, lift_y, drag_x, drag_y = aero_forces(vx, vy, re_f=st.re_f, amplitude=amplitude,
+                                                     constants=self._constants, xp=ScalarMath)
         length, speed, force = self._length, self._speed, self._force
         return RigSample(self.steps, self.stamp_ns(), t, x, vx, y, vy, (lift_x, lift_y),
                          (drag_x, drag_y), (x * length, y * length), (vx * speed, vy * speed),
@@ -188,5 +188,5 @@ class LiveRig:
         """Attack angle [rad] and instantaneous Reynolds number of a sample (paper section 2.2)."""
         amplitude = self.effective['amplitude']
         return (attack_angle(sample.vx, sample.vy, ScalarMath),
-                instantaneous_reynolds(sample.vx, sample.vy, self.effective['re_f'], amplitude,
-                                       ScalarMath))
+                instantaneous_reynolds(sample.vx, sample.vy, amplitude, self.effective['re_f'],
+                                       xp=ScalarMath))

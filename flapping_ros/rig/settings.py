@@ -177,7 +177,7 @@ class SimSettings:
         """dt times the largest linearised rate of eq. 2.3 the plate can meet (RK4 stability)."""
         speed = max(SPEED_CAP_PER_AMPLITUDE * self['amplitude'], abs(self['initial_speed']))
         return self['dt'] * float(rate_bound(speed, self['mass'], self['amplitude'], self['re_f'],
-                                             self.constants))
+                                             constants=self.constants))
 
     def __getitem__(self, name):
         return self._values[name]

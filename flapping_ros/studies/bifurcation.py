@@ -59,17 +59,17 @@ class HalfStrokeMap:
     point) or 'auto' (whichever is estimated cheaper for the batch). Counts evaluations.
     """
 
-    def __init__(self, mass, amplitude, c=PAPER, method='auto'):
+    def __init__(self, mass, amplitude, *, constants=PAPER, method='auto'):
         self.mass, self.amplitude, _ = check_inputs(mass, amplitude, 1.0)
         if method not in ('auto', 'rk4', 'lsoda'):
             raise FlappingInputError(f"map method must be auto, rk4 or lsoda, got {method!r}")
-        self.c = c
+        self.c = constants
         self.method = method
         self.evaluations = 0
 
     def rk4_steps(self, speed_max, re_f_min):
         """RK4 steps per half stroke the core would use for these speeds and Re_f."""
-        return steps_needed(speed_max, self.mass, self.amplitude, re_f_min, self.c)
+        return steps_needed(speed_max, self.mass, self.amplitude, re_f_min, constants=self.c)
 
     def choose(self, speeds, re_f):
         """'rk4' or 'lsoda' for this batch."""
@@ -87,7 +87,8 @@ class HalfStrokeMap:
         self.evaluations += speeds.size
         if self.choose(speeds, re_f) == 'rk4':
             n_steps = self.rk4_steps(np.max(np.abs(speeds)), np.min(re_f))
-            return half_stroke_map(speeds, self.mass, self.amplitude, re_f, self.c, n_steps)
+            return half_stroke_map(speeds, self.mass, self.amplitude, re_f, constants=self.c,
+                                   n_steps=n_steps)
         p = np.empty(speeds.shape)
         mean = np.empty(speeds.shape)
         for i in np.ndindex(speeds.shape):
@@ -98,7 +99,7 @@ class HalfStrokeMap:
         m, a, c = self.mass, self.amplitude, self.c
 
         def rhs(t, y):
-            return (y[1], horizontal_acceleration(t, y[1], m, a, re_f, c, ScalarMath))
+            return (y[1], horizontal_acceleration(t, y[1], m, a, re_f, constants=c, xp=ScalarMath))
 
         scale = max(abs(v0), 1e-3 * a)
         result = solve_ivp(rhs, (0.0, 0.5), [0.0, v0], method='LSODA', rtol=1e-11,
@@ -194,14 +195,14 @@ def _refine_fold(hsm, v_lo, v_hi, r_lo, r_hi, r_mid, xatol=1e-7):
                 float(mult[0]))
 
 
-def find_folds(mass, amplitude, c=PAPER, n_grid=25, method='auto', hsm=None,
+def find_folds(mass, amplitude, *, constants=PAPER, n_grid=25, method='auto', hsm=None,
                speed_search=FOLD_SEARCH):
     """Every fold of the flight branches (local minima of R(v)), lowest Re_f first.
 
     R(v) is sampled on ``n_grid`` log-spaced speeds in ``speed_search`` times A, each interior
     local minimum refined by Brent's method to |d log v| < 1e-7 (Re_f to ~1e-10).
     """
-    hsm = HalfStrokeMap(mass, amplitude, c, method) if hsm is None else hsm
+    hsm = HalfStrokeMap(mass, amplitude, constants=constants, method=method) if hsm is None else hsm
     speeds = hsm.amplitude * np.geomspace(*speed_search, n_grid)
     r = branch_re_f(speeds, hsm)
     folds = []
@@ -217,9 +218,9 @@ def _local_minima(r):
             and r[i] <= r[i - 1] and r[i] < r[i + 1]]
 
 
-def find_fold(mass, amplitude, c=PAPER, method='auto'):
+def find_fold(mass, amplitude, *, constants=PAPER, method='auto'):
     """The lowest fold (the lower edge of the hysteresis window), or None if there is none."""
-    folds = find_folds(mass, amplitude, c, method=method)
+    folds = find_folds(mass, amplitude, constants=constants, method=method)
     return folds[0] if folds else None
 
 
@@ -275,8 +276,8 @@ class BifurcationDiagram:
         return path
 
 
-def bifurcation_diagram(mass, amplitude, c=PAPER, re_f_max=1.0e5, n_grid=97, method='auto',
-                        max_dlog10=0.01, max_dlog_speed=0.03, max_passes=14,
+def bifurcation_diagram(mass, amplitude, *, constants=PAPER, re_f_max=1.0e5, n_grid=97,
+                        method='auto', max_dlog10=0.01, max_dlog_speed=0.03, max_passes=14,
                         re_f_stationary=(1.0, 1.0e5)):
     """The full diagram for one (M, A): both flight branches, folds, Re_f* and its type.
 
@@ -284,7 +285,7 @@ def bifurcation_diagram(mass, amplitude, c=PAPER, re_f_max=1.0e5, n_grid=97, met
     points differ by more than ``max_dlog10`` in log10 Re_f or ``max_dlog_speed`` in ln v, up
     to ``re_f_max``.
     """
-    hsm = HalfStrokeMap(mass, amplitude, c, method)
+    hsm = HalfStrokeMap(mass, amplitude, constants=constants, method=method)
     a = hsm.amplitude
     speeds = a * np.geomspace(*SPEED_SEARCH, n_grid)
     r = branch_re_f(speeds, hsm)
@@ -319,7 +320,7 @@ def bifurcation_diagram(mass, amplitude, c=PAPER, re_f_max=1.0e5, n_grid=97, met
         mean, mult = branch_properties(speeds, r, hsm)
     else:
         mean = mult = np.array([])
-    re_f_star = float(floquet_critical_re_f(hsm.mass, a, c))
+    re_f_star = float(floquet_critical_re_f(hsm.mass, a, constants=constants))
     criticality = 'none'
     # The branch leaving v = 0: look at it where R(v) - Re_f* is well resolved (v ~ 0.05 A).
     near = np.nonzero((speeds >= 0.05 * a) & (speeds <= 0.2 * a))[0]
@@ -328,7 +329,7 @@ def bifurcation_diagram(mass, amplitude, c=PAPER, re_f_max=1.0e5, n_grid=97, met
     st_r = np.geomspace(*re_f_stationary, 400)
     if math.isfinite(re_f_star) and re_f_stationary[0] < re_f_star < re_f_stationary[1]:
         st_r = np.unique(np.append(st_r, re_f_star))
-    lam0 = np.exp(stationary_log_multiplier(hsm.mass, a, st_r, c))
+    lam0 = np.exp(stationary_log_multiplier(hsm.mass, a, st_r, constants=constants))
     with np.errstate(divide='ignore'):
         strouhal = 2 * a / mean
     return BifurcationDiagram(hsm.mass, a, re_f_star, criticality, folds, speeds, r, mean,
@@ -336,7 +337,7 @@ def bifurcation_diagram(mass, amplitude, c=PAPER, re_f_max=1.0e5, n_grid=97, met
 
 
 def _fold_of_ratio(ratio, c, method):
-    fold = find_fold(1.0, ratio, c, method)
+    fold = find_fold(1.0, ratio, constants=c, method=method)
     return (math.nan, math.nan) if fold is None else (fold.re_f, fold.strouhal)
 
 
@@ -358,7 +359,7 @@ class FoldMap:
         return path
 
 
-def fold_map(masses, amplitudes, c=PAPER, workers=None, progress=True, method='auto'):
+def fold_map(masses, amplitudes, *, constants=PAPER, workers=None, progress=True, method='auto'):
     """Fold Re_f over the grid masses x amplitudes, on every core, with a progress bar.
 
     By the exact similarity (module docstring) the fold depends on A/M only, so it is
@@ -369,7 +370,7 @@ def fold_map(masses, amplitudes, c=PAPER, workers=None, progress=True, method='a
     ratios = amplitudes[None, :] / masses[:, None]
     keys = np.round(np.log(ratios), 10)
     unique, inverse = np.unique(keys, return_inverse=True)
-    tasks = [(float(math.exp(k)), c, method) for k in unique]
+    tasks = [(float(math.exp(k)), constants, method) for k in unique]
     tasks = tasks[::-1]  # largest A/M (stiffest) first
     bar = Progress(len(tasks), 'fold map', enabled=progress)
     try:

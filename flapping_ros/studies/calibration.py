@@ -84,8 +84,8 @@ class CoefficientProblem:
         """(C_L, C_D) of eq. 2.4 at the data's (alpha, Re) for constants ``c``."""
         d = self.data
         rows = slice(None) if rows is None else rows
-        return (lift_coefficient(d.alpha[rows], d.re[rows], c),
-                drag_coefficient(d.alpha[rows], d.re[rows], c))
+        return (lift_coefficient(d.alpha[rows], d.re[rows], constants=c),
+                drag_coefficient(d.alpha[rows], d.re[rows], constants=c))
 
     def residuals(self, c, rows=None):
         """(weighted, raw) residual vectors, data - model; weighted = raw / sigma if given."""
@@ -115,7 +115,7 @@ class FlightProblem:
         from flapping_ros.model.return_map import SPEED_RANGE, steps_needed
 
         self.data = data
-        steps = np.array([steps_needed(SPEED_RANGE[1] * a, m, a, r, prior) for m, a, r in
+        steps = np.array([steps_needed(SPEED_RANGE[1] * a, m, a, r, constants=prior) for m, a, r in
                           zip(data.mass, data.amplitude, data.re_f)], dtype=float)
         # 1.5x margin where stiffness (not the 200-step floor) sets the count
         steps = np.where(steps > 200, 1.5 * steps, 200.0)
@@ -140,7 +140,7 @@ class FlightProblem:
         for steps in np.unique(self.steps[rows]):
             pick = np.nonzero(self.steps[rows] == steps)[0]
             r = rows[pick]
-            batch = terminal_states_batch(d.mass[r], d.amplitude[r], d.re_f[r], c,
+            batch = terminal_states_batch(d.mass[r], d.amplitude[r], d.re_f[r], constants=c,
                                           n_steps=int(steps))
             if d.target == 'u_prime':
                 value = np.where(np.isfinite(batch.mean_speed), batch.mean_speed, 0.0)

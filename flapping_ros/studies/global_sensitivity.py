@@ -80,13 +80,14 @@ class ConstantsModel:
             c = self.base.replace(**{n: float(v) for n, v in zip(self.names, row)})
             if 'st_star' in out:
                 out['st_star'][i] = float(terminal_states_batch(self.mass, self.amplitude,
-                                                                self.re_f, c).strouhal)
+                                                                self.re_f, constants=c).strouhal)
             if 'tau_star' in out:
-                out['tau_star'][i] = float(tau_prime(self.mass, self.amplitude, self.re_f, c))
+                out['tau_star'][i] = float(tau_prime(self.mass, self.amplitude, self.re_f,
+                                                     constants=c))
             if 're_f_star' in out:
-                out['re_f_star'][i] = float(critical_re_f(c))
+                out['re_f_star'][i] = float(critical_re_f(constants=c))
             if 'fold_re_f' in out:
-                fold = find_fold(self.mass, self.amplitude, c)
+                fold = find_fold(self.mass, self.amplitude, constants=c)
                 out['fold_re_f'][i] = math.nan if fold is None else fold.re_f
         return out
 

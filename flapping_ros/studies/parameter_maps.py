@@ -98,7 +98,7 @@ def _finite_stat(func, values):
 
 
 def _terminal_chunk(mass, amplitudes, re_f, c, v0):
-    batch = terminal_states_batch(mass, amplitudes[:, None], re_f[None, :], c, v0)
+    batch = terminal_states_batch(mass, amplitudes[:, None], re_f[None, :], constants=c, v0=v0)
     return batch.strouhal, batch.mean_speed, batch.re_u, batch.multiplier
 
 
@@ -111,7 +111,7 @@ def check_axis(name, values):
 
 
 def compute_parameter_maps(masses=PAPER_MASSES, amplitudes=None, re_f=None, map_masses=None,
-                           map_amplitudes=None, c=PAPER, v0=PAPER_INITIAL_SPEED,
+                           map_amplitudes=None, *, constants=PAPER, v0=PAPER_INITIAL_SPEED,
                            tau_star_re_f=TAU_STAR_RE_F, workers=None, progress=True,
                            rows_per_task=2):
     """All of Fig. 4. Defaults: the paper's M in {0.1, 1, 10}, 64 log-spaced A in [0.1, 10]
@@ -132,7 +132,7 @@ def compute_parameter_maps(masses=PAPER_MASSES, amplitudes=None, re_f=None, map_
     for i, m in enumerate(masses):
         for start in range(0, amplitudes.size, rows_per_task):
             rows = slice(start, min(start + rows_per_task, amplitudes.size))
-            tasks.append((float(m), amplitudes[rows], re_f, c, v0))
+            tasks.append((float(m), amplitudes[rows], re_f, constants, v0))
             weights.append(len(amplitudes[rows]) * re_f.size)
             where.append((i, rows))
     # Stiffest (largest A/M, most RK4 steps) first, so the cores finish together.
@@ -154,10 +154,11 @@ def compute_parameter_maps(masses=PAPER_MASSES, amplitudes=None, re_f=None, map_
         for field, values in zip(fields, result):
             field[i, rows, :] = values
     strouhal, mean_speed, re_u, multiplier = fields
-    tau = tau_prime(masses[:, None, None], amplitudes[None, :, None], re_f[None, None, :], c)
+    tau = tau_prime(masses[:, None, None], amplitudes[None, :, None], re_f[None, None, :],
+                    constants=constants)
     mm, aa = np.meshgrid(map_masses, map_amplitudes, indexing='ij')
-    re_f_star = floquet_critical_re_f(mm, aa, c)
-    tau_star_scaled = aa * tau_prime(mm, aa, tau_star_re_f, c) / mm
+    re_f_star = floquet_critical_re_f(mm, aa, constants=constants)
+    tau_star_scaled = aa * tau_prime(mm, aa, tau_star_re_f, constants=constants) / mm
     return ParameterMaps(masses, amplitudes, re_f, strouhal, mean_speed, re_u, multiplier,
                          np.asarray(tau, dtype=float), map_masses, map_amplitudes, re_f_star,
                          np.asarray(tau_star_scaled, dtype=float), float(tau_star_re_f),

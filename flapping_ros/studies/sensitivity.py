@@ -30,11 +30,15 @@ OUTPUTS = ('re_f_star', 'tau_star', 'st_star')
 OUTPUT_SYMBOLS = {'re_f_star': r"$Re_f^*$", 'tau_star': r"$\tau'^*$", 'st_star': r'$St^*$'}
 
 
-def outputs(c=PAPER, mass=1.0, amplitude=1.0, re_f=1.0e5, v0=PAPER_INITIAL_SPEED):
-    """(Re_f*, tau'*, St*) for constants ``c``."""
-    st = float(terminal_states_batch(mass, amplitude, re_f, c, v0).strouhal)
-    return (float(floquet_critical_re_f(mass, amplitude, c)),
-            float(tau_prime(mass, amplitude, re_f, c)), st)
+def outputs(mass=1.0, amplitude=1.0, re_f=1.0e5, *, constants=PAPER, v0=PAPER_INITIAL_SPEED):
+    """(Re_f*, tau'*, St*) for ``constants``: floquet Re_f*, tau' and St at (M, A, Re_f)."""
+    st = float(terminal_states_batch(mass, amplitude, re_f, constants=constants, v0=v0).strouhal)
+    return (float(floquet_critical_re_f(mass, amplitude, constants=constants)),
+            float(tau_prime(mass, amplitude, re_f, constants=constants)), st)
+
+
+def _outputs_task(constants, mass, amplitude, re_f, v0):
+    return outputs(mass, amplitude, re_f, constants=constants, v0=v0)
 
 
 @dataclasses.dataclass
@@ -89,15 +93,16 @@ def perturbed(c, param, factor):
             from None
 
 
-def sensitivity_scores(c=PAPER, mass=1.0, amplitude=1.0, re_f=1.0e5, step=0.1,
+def sensitivity_scores(mass=1.0, amplitude=1.0, re_f=1.0e5, *, constants=PAPER, step=0.1,
                        v0=PAPER_INITIAL_SPEED, workers=None, progress=True):
     """All S_{Q,p} of Fig. 5 (19 model evaluations, run on every core)."""
     if not (math.isfinite(step) and 0.0 < step < 1.0):
         raise FlappingInputError(f'sensitivity step must be in (0, 1), got {step!r}')
-    cases = [c] + [perturbed(c, p, 1.0 + s) for p in PAPER_ORDER for s in (-step, step)]
+    cases = [constants] + [perturbed(constants, p, 1.0 + s)
+                           for p in PAPER_ORDER for s in (-step, step)]
     bar = Progress(len(cases), 'Fig. 5 sensitivity', enabled=progress)
     try:
-        values = map_tasks(outputs, [(k, mass, amplitude, re_f, v0) for k in cases],
+        values = map_tasks(_outputs_task, [(k, mass, amplitude, re_f, v0) for k in cases],
                            workers=workers, progress=bar)
     finally:
         bar.close()

@@ -41,10 +41,10 @@ class SweepStep:
     strokes: int
 
 
-def hold(mass, amplitude, re_f, v0, c=PAPER, **options):
+def hold(mass, amplitude, re_f, *, v0, constants=PAPER, **options):
     """Hold Re_f from v_x'(0) = v0 until equilibrated (:func:`integrate.run_until_settled`,
     whose ``options`` are rel_tol, floor, max_strokes, chunk, rtol, atol); a SweepStep."""
-    run = run_until_settled(mass, amplitude, re_f, v0=v0, c=c, **options)
+    run = run_until_settled(mass, amplitude, re_f, v0=v0, constants=constants, **options)
     re_u = 0.0 if run.state == 'stationary' else re_f * run.mean_speed / amplitude
     return SweepStep(float(re_f), run.state, run.mean_speed, run.strouhal, re_u, float(v0),
                      run.final_speed, run.strokes)
@@ -54,7 +54,7 @@ def _sweep(mass, amplitude, values, v0, c, options, report=None):
     steps, speed = [], v0
     floor = options['floor']
     for re_f in values:
-        step = hold(mass, amplitude, float(re_f), speed, c, **options)
+        step = hold(mass, amplitude, float(re_f), v0=speed, constants=c, **options)
         steps.append(step)
         speed = max(step.final_speed, floor)
         if report is not None:
@@ -105,8 +105,8 @@ class StepwiseSweep:
         return path
 
 
-def stepwise_sweep(mass, amplitude, re_f_values, c=PAPER, v0=PAPER_INITIAL_SPEED, workers=None,
-                   progress=True, **options):
+def stepwise_sweep(mass, amplitude, re_f_values, *, constants=PAPER, v0=PAPER_INITIAL_SPEED,
+                   workers=None, progress=True, **options):
     """The paper's up and down sweeps over ``re_f_values`` (sorted here), on two cores.
 
     ``options`` go to :func:`hold` (rel_tol, floor, max_strokes, rtol, atol).
@@ -119,8 +119,8 @@ def stepwise_sweep(mass, amplitude, re_f_values, c=PAPER, v0=PAPER_INITIAL_SPEED
     values = np.unique(np.asarray(re_f_values, dtype=float))
     if values.size < 2 or not np.all(np.isfinite(values) & (values > 0)):
         raise FlappingInputError('a sweep needs at least two finite Re_f values > 0')
-    tasks = [(mass, amplitude, values, v0, c, options),
-             (mass, amplitude, values[::-1], v0, c, options)]
+    tasks = [(mass, amplitude, values, v0, constants, options),
+             (mass, amplitude, values[::-1], v0, constants, options)]
     bar = Progress(2 * values.size, 'Re_f sweeps', enabled=progress)
     try:
         up, down = map_tasks_reporting(_sweep, tasks, workers=workers, progress=bar)

@@ -186,13 +186,13 @@ def evaluate_sample(c, mass, amplitude, re_f, fold=True, flight=True):
     re_f = np.asarray(re_f, dtype=float)
     out = {'strouhal': np.full(re_f.shape, math.nan), 're_u': np.full(re_f.shape, math.nan)}
     if flight:
-        batch = terminal_states_batch(mass, amplitude, re_f, c)
+        batch = terminal_states_batch(mass, amplitude, re_f, constants=c)
         out['strouhal'] = np.asarray(batch.strouhal, dtype=float)
         out['re_u'] = np.asarray(batch.re_u, dtype=float)
-    out |= {'tau_prime': np.asarray(tau_prime(mass, amplitude, re_f, c), dtype=float),
-           're_f_star': float(critical_re_f(c)), 'fold_re_f': math.nan}
+    out |= {'tau_prime': np.asarray(tau_prime(mass, amplitude, re_f, constants=c), dtype=float),
+           're_f_star': float(critical_re_f(constants=c)), 'fold_re_f': math.nan}
     if fold:
-        found = find_fold(mass, amplitude, c)
+        found = find_fold(mass, amplitude, constants=c)
         out['fold_re_f'] = math.nan if found is None else float(found.re_f)
     return out
 

@@ -95,7 +95,7 @@ def test_solve_json_reports_what_the_solvers_compute():
 def test_solve_text_and_constant_override():
     result = solve('-M', '1', '-A', '1', '--re-f', '1e4', '--set', 'c_l_pi4=1.2')
     assert result.returncode == 0, result.stderr
-    expected = terminal_state(1, 1, 1e4, PAPER.replace(c_l_pi4=1.2))
+    expected = terminal_state(1, 1, 1e4, constants=PAPER.replace(c_l_pi4=1.2))
     assert f'St = {expected.strouhal:.6g}' in result.stdout
     assert 'Re_f*' in result.stdout and 'stable' in result.stdout
 

@@ -77,7 +77,7 @@ def test_fitted_constants_feed_solve_and_uncertainty(tmp_path, monkeypatch, caps
                             capture_output=True, text=True, timeout=120)
     assert solved.returncode == 0, solved.stderr
     assert json.loads(solved.stdout)['re_f_star_eq_5_2'] == \
-        pytest.approx(critical_re_f_eq_5_2(fitted), rel=1e-12)
+        pytest.approx(critical_re_f_eq_5_2(constants=fitted), rel=1e-12)
     unc = tmp_path / 'unc'
     code, stdout, err = run_cli(capsys, 'uncertainty', '--from-fit', str(out / 'fit.json'),
                                 '--samples', '4', '--n-re-f', '2', '--re-f-min', '1e3',

@@ -74,17 +74,17 @@ def test_forces_are_finite_and_continuous_at_vx_zero_and_at_rest():
     with warnings.catch_warnings():
         warnings.simplefilter('error')
         for vy in (-3.0, -1e-3, 1e-3, 3.0):
-            at_zero = np.array(aero_forces(0.0, vy, 100.0, 1.0))
+            at_zero = np.array(aero_forces(0.0, vy, re_f=100.0, amplitude=1.0))
             for eps in (1e-9, -1e-9):
-                near = np.array(aero_forces(eps, vy, 100.0, 1.0))
+                near = np.array(aero_forces(eps, vy, re_f=100.0, amplitude=1.0))
                 np.testing.assert_allclose(near, at_zero, atol=1e-7 * max(1, vy * vy))
-        rest = np.array(aero_forces(0.0, 0.0, 100.0, 1.0))
+        rest = np.array(aero_forces(0.0, 0.0, re_f=100.0, amplitude=1.0))
         assert np.all(rest == 0.0)
         # Stroke reversal while moving: finite, and continuous in v_y through 0.
         a = horizontal_acceleration(0.25, np.array([0.5, 0.5]), 1.0, 1.0, 100.0)
         assert np.all(np.isfinite(a))
-        left = aero_forces(0.5, -1e-9, 100.0, 1.0)
-        right = aero_forces(0.5, 1e-9, 100.0, 1.0)
+        left = aero_forces(0.5, -1e-9, re_f=100.0, amplitude=1.0)
+        right = aero_forces(0.5, 1e-9, re_f=100.0, amplitude=1.0)
         np.testing.assert_allclose(left[0], right[0], atol=1e-8)
 
 
@@ -99,5 +99,5 @@ def test_vectorised_over_arrays():
 
 def test_changed_constants_are_used():
     c = AeroConstants(c_l_pi4=1.2, c_d_pi2_hr=2.0)
-    assert drag_coefficient(math.pi / 2, 100.0, c) == pytest.approx(2.0 + 0.2)
-    assert separated_lift(math.pi / 4, c) == pytest.approx(1.2)
+    assert drag_coefficient(math.pi / 2, 100.0, constants=c) == pytest.approx(2.0 + 0.2)
+    assert separated_lift(math.pi / 4, constants=c) == pytest.approx(1.2)

@@ -35,16 +35,16 @@ def test_acceleration_matches_the_papers_equation(mass, amplitude, re_f, t, vx):
 def test_force_geometry_and_symmetries():
     vx = 10 ** rng.uniform(-2, 1.5, 200) * rng.choice([-1, 1], 200)
     vy = rng.normal(0, 5, 200)
-    lift_x, lift_y, drag_x, drag_y = aero_forces(vx, vy, 1e3, 1.0)
+    lift_x, lift_y, drag_x, drag_y = aero_forces(vx, vy, re_f=1e3, amplitude=1.0)
     np.testing.assert_allclose(lift_x * vx + lift_y * vy, 0.0, atol=1e-9)  # lift perpendicular
     cross = drag_x * vy - drag_y * vx
     np.testing.assert_allclose(cross, 0.0, atol=1e-9)                    # drag parallel...
     assert np.all(drag_x * vx + drag_y * vy <= 0.0)                        # ...and opposed
     # Horizontal force depends on |v_y| only, and is odd in v_x (fore-aft mirror).
     fx = lift_x + drag_x
-    up = aero_forces(vx, -vy, 1e3, 1.0)
+    up = aero_forces(vx, -vy, re_f=1e3, amplitude=1.0)
     np.testing.assert_allclose(up[0] + up[2], fx, rtol=1e-12, atol=1e-12)
-    mirror = aero_forces(-vx, vy, 1e3, 1.0)
+    mirror = aero_forces(-vx, vy, re_f=1e3, amplitude=1.0)
     np.testing.assert_allclose(mirror[0] + mirror[2], -fx, rtol=1e-12, atol=1e-12)
 
 
@@ -76,8 +76,8 @@ def test_dimensional_rig_reproduces_eq_2_1_in_si_units():
     scale = rig.density * rig.chord * speed ** 2 / m_eff
     assert accel * rig.speed_scale * rig.frequency == pytest.approx(accel_si, abs=1e-11 * scale)
     # Force in newtons for the whole span = effective mass x acceleration.
-    lift_x, _, drag_x, _ = aero_forces(vx_si / rig.speed_scale, vy_si / rig.speed_scale, re_f,
-                                       amplitude)
+    lift_x, _, drag_x, _ = aero_forces(vx_si / rig.speed_scale, vy_si / rig.speed_scale, re_f=re_f,
+                                       amplitude=amplitude)
     assert (lift_x + drag_x) * rig.force_scale == pytest.approx(
         rig.effective_mass(mass) * accel_si, abs=1e-11 * scale * rig.effective_mass(mass))
 

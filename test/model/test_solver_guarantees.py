@@ -221,21 +221,21 @@ def test_a_tiny_stall_width_gives_no_warning_and_a_step_blend(delta_s):
         from flapping_ros.model.coefficients import lift_coefficient, stall_blend
         from flapping_ros.model.dynamics import horizontal_acceleration
         below, above = math.radians(14.0), math.radians(16.0)
-        assert stall_blend(below, c) == pytest.approx(1.0, abs=1e-12)
-        assert stall_blend(above, c) == pytest.approx(0.0, abs=1e-12)
-        assert lift_coefficient(above, 100.0, c) == pytest.approx(math.sin(2 * above))
-        horizontal_acceleration(0.1, 0.5, 1.0, 1.0, 100.0, c)
-        tau_prime(1.0, 1.0, 100.0, c)
-        FixedStepStepper(1.0, 1.0, 100.0, c).step(10)
+        assert stall_blend(below, constants=c) == pytest.approx(1.0, abs=1e-12)
+        assert stall_blend(above, constants=c) == pytest.approx(0.0, abs=1e-12)
+        assert lift_coefficient(above, 100.0, constants=c) == pytest.approx(math.sin(2 * above))
+        horizontal_acceleration(0.1, 0.5, 1.0, 1.0, 100.0, constants=c)
+        tau_prime(1.0, 1.0, 100.0, constants=c)
+        FixedStepStepper(1.0, 1.0, 100.0, constants=c).step(10)
 
 
 def test_a_stall_too_narrow_for_the_map_is_refused_with_the_limit():
     with pytest.raises(FlappingInputError, match=r'delta_s = 1e-09 rad is too narrow.*>= 2e-05'):
-        flight_branches(1.0, 1.0, 100.0, AeroConstants(delta_s=1e-9))
+        flight_branches(1.0, 1.0, 100.0, constants=AeroConstants(delta_s=1e-9))
 
 
 def test_huge_multiplier_is_inf_without_a_warning():
     c = AeroConstants(c_l_pi4=100.0)
     with warnings.catch_warnings():
         warnings.simplefilter('error')
-        assert stationary_multiplier(1e-3, 1.0, 1e4, c) == math.inf
+        assert stationary_multiplier(1e-3, 1.0, 1e4, constants=c) == math.inf

@@ -1,5 +1,6 @@
 """The fast solvers against brute-force integration with scipy's solve_ivp at tight tolerance."""
 import math
+from functools import partial
 
 import numpy as np
 import pytest
@@ -25,16 +26,17 @@ from flapping_ros.model.stability import (
 
 def ivp_half_stroke(v0, mass, amplitude, re_f, c=AeroConstants()):
     """v_x'(1/2) from v_x'(0) = v0 with solve_ivp (DOP853, rtol 1e-12): independent of our RK4."""
-    sol = solve_ivp(equations_of_motion, (0.0, 0.5), [0.0, v0], method='DOP853', rtol=1e-12,
-                    atol=1e-14, args=(mass, amplitude, re_f, c))
+    sol = solve_ivp(partial(equations_of_motion, constants=c), (0.0, 0.5), [0.0, v0],
+                    method='DOP853', rtol=1e-12, atol=1e-14, args=(mass, amplitude, re_f))
     return sol.y[1, -1], 2.0 * sol.y[0, -1]
 
 
-def fitted_tau_prime(mass, amplitude, re_f, c=AeroConstants(), half_strokes=8, v0=1e-9):
+def fitted_tau_prime(mass, amplitude, re_f, constants=AeroConstants(), half_strokes=8, v0=1e-9):
     """tau' from a log-linear fit to |v_x'| at stroke phases 0, 1/2, 1, ... of a solve_ivp run
     started in the linear regime (the paper's method, Fig. 3b inset)."""
     t = 0.5 * np.arange(half_strokes + 1)
-    run = reference_run(mass, amplitude, re_f, t[-1], v0=v0, c=c, t_eval=t, atol=1e-22)
+    run = reference_run(mass, amplitude, re_f, t[-1], v0=v0, constants=constants, t_eval=t,
+                        atol=1e-22)
     slope = np.polyfit(t, np.log(np.abs(run.y[1])), 1)[0]
     return 1.0 / slope
 
@@ -129,9 +131,9 @@ def test_closed_form_eq_5_3_is_only_approximate_for_a_broad_stall():
     # the Floquet multiplier does not.
     broad = AeroConstants(alpha_s=math.radians(40), delta_s=math.radians(25))
     case = (1.0, 1.0, 1e3)
-    fitted = fitted_tau_prime(*case, c=broad)
-    assert tau_prime(*case, c=broad) == pytest.approx(fitted, rel=1e-5)
-    assert abs(tau_prime_eq_5_3(*case, c=broad) - fitted) > 0.5 * abs(fitted)
+    fitted = fitted_tau_prime(*case, constants=broad)
+    assert tau_prime(*case, constants=broad) == pytest.approx(fitted, rel=1e-5)
+    assert abs(tau_prime_eq_5_3(*case, constants=broad) - fitted) > 0.5 * abs(fitted)
 
 
 def test_fixed_step_stepper_is_fourth_order_and_close_to_the_reference():
@@ -167,6 +169,7 @@ def test_stepper_refuses_steps_that_miss_the_stroke_reversal_or_are_out_of_range
 
 def test_closed_forms_at_the_degenerate_point_give_inf_not_an_exception():
     degenerate = AeroConstants(c_l_pi4=0.9)   # 2 C_L^{pi/4} = C_D^{pi/2,HR}
-    assert tau_prime_star_eq_5_3(1, 1, degenerate) == math.inf
-    assert critical_re_f_eq_5_2(degenerate) == math.inf
-    assert critical_re_f(degenerate) > 1e10   # the stall-blend term keeps it finite but huge
+    assert tau_prime_star_eq_5_3(1, 1, constants=degenerate) == math.inf
+    assert critical_re_f_eq_5_2(constants=degenerate) == math.inf
+    # the stall-blend term keeps it finite but huge
+    assert critical_re_f(constants=degenerate) > 1e10

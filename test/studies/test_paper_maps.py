@@ -46,8 +46,8 @@ def test_re_f_star_is_the_sign_change_of_brute_force_growth():
     assert fitted_slope(mass, amplitude, 0.97 * star, 8.0) < 0.0
     assert fitted_slope(mass, amplitude, 1.03 * star, 8.0) > 0.0
     changed = PAPER.replace(c_l_pi4=1.2, c_d_pi2_hr=2.0)
-    assert floquet_critical_re_f(mass, amplitude, changed) == pytest.approx(eq_5_2(changed),
-                                                                            rel=1e-6)
+    assert floquet_critical_re_f(mass, amplitude, constants=changed) == pytest.approx(
+        eq_5_2(changed), rel=1e-6)
 
 
 def test_tau_map_and_scaled_tau_star(maps):

@@ -20,7 +20,7 @@ STEP = 0.1
 
 
 def brute_st(c):
-    run = run_until_settled(1.0, 1.0, 1.0e5, c=c)
+    run = run_until_settled(1.0, 1.0, 1.0e5, constants=c)
     assert run.settled
     return run.strouhal
 
@@ -28,7 +28,8 @@ def brute_st(c):
 def brute_growth_rate(c, re_f, t_end=10.0):
     """Slope of ln v_x' over half-stroke samples of an early-time run from a tiny v_x'(0)."""
     t = np.arange(0.0, t_end + 0.25, 0.5)
-    run = reference_run(1.0, 1.0, re_f, t_end, v0=1e-5, c=c, t_eval=t, rtol=1e-11, atol=1e-15)
+    run = reference_run(1.0, 1.0, re_f, t_end, v0=1e-5, constants=c, t_eval=t, rtol=1e-11,
+                        atol=1e-15)
     slope = np.polyfit(run.t, np.log(np.abs(run.y[1])), 1)[0]
     return slope
 

@@ -129,7 +129,7 @@ def test_bootstrap_is_seeded_and_agrees_with_the_jacobian(monkeypatch):
 def test_free_flight_st_from_solve_ivp_is_fitted_back():
     true = PAPER.replace(c_l_i=4.5)
     rows = [(1.0, 1.0, 1.0e5), (2.0, 0.5, 1.0e4)]
-    st = [run_until_settled(m, a, r, c=true).strouhal for m, a, r in rows]
+    st = [run_until_settled(m, a, r, constants=true).strouhal for m, a, r in rows]
     assert all(math.isfinite(s) for s in st)
     m, a, r = (np.array(x) for x in zip(*rows))
     data = FlightData(m, a, r, 'strouhal', np.array(st), None)

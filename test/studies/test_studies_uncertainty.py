@@ -25,7 +25,7 @@ def test_zero_width_distribution_collapses_onto_terminal_state(tmp_path):
     re_f = np.array([20.0, 300.0, 1.0e5])
     result = propagate(dist, 1.0, 1.0, re_f, samples=2, seed=5, fold=True)
     for j, r in enumerate(re_f):
-        state = terminal_state(1.0, 1.0, r, c)
+        state = terminal_state(1.0, 1.0, r, constants=c)
         for q in result.bands('strouhal')[:, j]:
             if math.isinf(state.strouhal):
                 assert math.isinf(q)
@@ -33,12 +33,12 @@ def test_zero_width_distribution_collapses_onto_terminal_state(tmp_path):
                 assert q == pytest.approx(state.strouhal, rel=1e-7)
         # eq. 5.3 (closed form) equals the Floquet tau' up to the ~1e-12 blend-slope term
         assert result.bands('tau_prime')[:, j] == pytest.approx(
-            float(tau_prime_eq_5_3(1.0, 1.0, r, c)), rel=1e-9)
+            float(tau_prime_eq_5_3(1.0, 1.0, r, constants=c)), rel=1e-9)
     assert math.isinf(result.bands('strouhal')[2, 0])      # Re_f = 20 < Re_f*: stationary
-    assert result.bands('re_f_star') == pytest.approx(critical_re_f_eq_5_2(c), rel=1e-9)
+    assert result.bands('re_f_star') == pytest.approx(critical_re_f_eq_5_2(constants=c), rel=1e-9)
     assert result.bands('re_f_star')[0] == pytest.approx(20 / (4 * (2 - 1.9)), rel=1e-9)
     fold = result.bands('fold_re_f')
-    assert np.all(fold == fold[0]) and fold[0] < critical_re_f_eq_5_2(c)
+    assert np.all(fold == fold[0]) and fold[0] < critical_re_f_eq_5_2(constants=c)
 
 
 def _fit_json(tmp_path, mean, se, corr):
@@ -72,11 +72,12 @@ def test_small_covariance_band_matches_first_order_propagation(tmp_path):
         return np.array(g)
 
     for j, r in enumerate(re_f):
-        g = gradient(lambda c: float(tau_prime_eq_5_3(2.0, 0.5, r, c)))
+        g = gradient(lambda c: float(tau_prime_eq_5_3(2.0, 0.5, r, constants=c)))
         q = result.bands('tau_prime')[:, j]
         assert 0.5 * (q[3] - q[1]) == pytest.approx(math.sqrt(g @ cov @ g), rel=0.1)
-        assert q[2] == pytest.approx(float(tau_prime_eq_5_3(2.0, 0.5, r, PAPER)), rel=0.02)
-    g = gradient(critical_re_f_eq_5_2)
+        assert q[2] == pytest.approx(float(tau_prime_eq_5_3(2.0, 0.5, r, constants=PAPER)),
+                                     rel=0.02)
+    g = gradient(lambda c: critical_re_f_eq_5_2(constants=c))
     q = result.bands('re_f_star')
     assert 0.5 * (q[3] - q[1]) == pytest.approx(math.sqrt(g @ cov @ g), rel=0.1)
     assert 0.25 * (q[4] - q[0]) == pytest.approx(math.sqrt(g @ cov @ g), rel=0.15)
