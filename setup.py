@@ -14,6 +14,8 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test', 'benchmarks']),
+    # PEP 561: the package ships its type hints (py.typed marker; not zip-safe for type checkers)
+    package_data={package_name: ['py.typed']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
@@ -22,7 +24,7 @@ setup(
          + glob('launch/*.launch.xml')),
     ],
     install_requires=['setuptools'],
-    zip_safe=True,
+    zip_safe=False,
     maintainer='flapping_ros developers',
     maintainer_email='flapping-ros@example.com',
     description='Live simulated heaving-plate flapping rig, MCAP recording and analysis.',

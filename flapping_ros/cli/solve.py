@@ -10,16 +10,8 @@ from flapping_ros.model.return_map import (
     SPEED_RANGE,
     check_solver_inputs,
     steps_needed,
-    terminal_state,
 )
-from flapping_ros.model.stability import (
-    critical_re_f,
-    critical_re_f_eq_5_2,
-    stationary_log_multiplier,
-    stationary_multiplier,
-    tau_prime,
-    tau_prime_eq_5_3,
-)
+from flapping_ros.model.solution import solve
 from flapping_ros.util.jsonio import dumps_json
 
 
@@ -43,7 +35,8 @@ SLOW_STEPS = 1000
 def _progress_for(mass, amplitude, re_f, c):
     """A stderr reporter for stiff inputs (None when the solve takes a few seconds at most)."""
     check_solver_inputs(mass, amplitude, re_f)
-    steps = steps_needed(SPEED_RANGE[1] * amplitude, mass, amplitude, max(re_f, RE_F_FLOOR), c)
+    steps = steps_needed(SPEED_RANGE[1] * amplitude, mass, amplitude, max(re_f, RE_F_FLOOR),
+                         constants=c)
     if steps <= SLOW_STEPS:
         return None
     start = time.monotonic()
@@ -54,30 +47,6 @@ def _progress_for(mass, amplitude, re_f, c):
         print(f'solve: {time.monotonic() - start:6.1f} s  {text}', file=sys.stderr, flush=True)
 
     return report
-
-
-def solve(mass, amplitude, re_f, c, v0=PAPER_INITIAL_SPEED, progress=None):
-    """Everything ``flapping-ros solve`` reports, as a JSON-ready dict."""
-    state = terminal_state(mass, amplitude, re_f, c, v0=v0, progress=progress)
-    tau = tau_prime(mass, amplitude, re_f, c)
-    return {
-        'inputs': {'mass': mass, 'amplitude': amplitude, 're_f': re_f, 'v0': v0,
-                   'constants': c.as_dict()},
-        'stationary': {
-            'stable': state.stationary_stable,
-            'multiplier': stationary_multiplier(mass, amplitude, re_f, c),
-            'log_multiplier': float(stationary_log_multiplier(mass, amplitude, re_f, c)),
-            'tau_prime': tau,
-            'tau_prime_eq_5_3': float(tau_prime_eq_5_3(mass, amplitude, re_f, c)),
-        },
-        're_f_star': critical_re_f(c),
-        're_f_star_eq_5_2': critical_re_f_eq_5_2(c),
-        'branches': [b.as_dict() for b in state.all_branches],
-        'terminal': None if state.branch is None else state.branch.as_dict(),
-        'strouhal': state.strouhal,
-        'linear_half_strokes': state.linear_half_strokes,
-        'undetermined': state.undetermined,
-    }
 
 
 def _number(value):
@@ -114,7 +83,8 @@ def format_text(result):
 def run(args):
     c = constants_from_args(args)
     progress = _progress_for(args.mass, args.amplitude, args.re_f, c)
-    result = solve(args.mass, args.amplitude, args.re_f, c, args.v0, progress)
+    result = solve(args.mass, args.amplitude, args.re_f, constants=c, v0=args.v0,
+                   progress=progress).as_dict()
     if args.json:
         print(dumps_json(result))
     else:

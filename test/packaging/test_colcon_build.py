@@ -52,3 +52,10 @@ def test_installed_command_runs_from_the_install_tree(colcon_install):
                          capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2
     assert len(bad.stderr.strip().splitlines()) == 1 and 'error' in bad.stderr
+
+
+def test_type_hint_marker_is_installed_next_to_the_package(colcon_install):
+    # PEP 561: type checkers use the installed package's hints only if py.typed ships with it.
+    markers = sorted(colcon_install.glob('lib/python*/site-packages/flapping_ros/py.typed'))
+    assert len(markers) == 1, sorted(p.name for p in colcon_install.rglob('py.typed'))
+    assert (markers[0].parent / '__init__.py').is_file()
