@@ -333,7 +333,7 @@ class PaperRun:
         from flapping_ros.paper.figures import plot_fig5
         result = self.sensitivity()
         plot_fig5(result, self.path('fig5_sensitivity.png'))
-        result.write_csv(self.path('fig5_sensitivity.csv'), self.cfg.c)
+        result.write_csv(self.path('fig5_sensitivity.csv'), constants=self.cfg.c)
         self.results['fig5'] = result.as_dict()
 
     def bifurcation(self):

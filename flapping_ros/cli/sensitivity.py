@@ -59,7 +59,7 @@ def run(args):
         if args.ranges or args.scheduler:
             raise FlappingInputError('--ranges and --scheduler need --global')
         local = _local(args, c, args.workers)
-        path = local.write_csv(os.path.join(out, 'local.csv'), c)
+        path = local.write_csv(os.path.join(out, 'local.csv'), constants=c)
         if args.json:
             print(dumps_json(local.as_dict()))
         else:

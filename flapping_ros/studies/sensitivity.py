@@ -71,23 +71,23 @@ class SensitivityResult:
         return {'step': self.step, 'mass': self.mass, 'amplitude': self.amplitude,
                 're_f': self.re_f, 'nominal': self.nominal, 'scores': self.scores()}
 
-    def write_csv(self, path, c=PAPER):
+    def write_csv(self, path, *, constants=PAPER):
         with open(path, 'w', encoding='utf-8') as stream:
             stream.write('output,parameter,symbol,p0,q0,q_minus,q_plus,s_minus,s_plus,score\n')
             for q in OUTPUTS:
                 for p in PAPER_ORDER:
                     low, high = self.one_sided(q, p)
-                    stream.write(f'{q},{p},"{CONSTANT_SYMBOLS[p]}",{getattr(c, p):.10g},'
+                    stream.write(f'{q},{p},"{CONSTANT_SYMBOLS[p]}",{getattr(constants, p):.10g},'
                                  f'{self.nominal[q]:.12g},{self.minus[q][p]:.12g},'
                                  f'{self.plus[q][p]:.12g},{low:.8g},{high:.8g},'
                                  f'{self.score(q, p):.8g}\n')
         return path
 
 
-def perturbed(c, param, factor):
-    """``c`` with one constant multiplied by ``factor`` (validated)."""
+def perturbed(base, param, factor):
+    """The constants ``base`` with one constant multiplied by ``factor`` (validated)."""
     try:
-        return c.replace(**{param: getattr(c, param) * factor})
+        return base.replace(**{param: getattr(base, param) * factor})
     except FlappingInputError as error:
         raise FlappingInputError(f'sensitivity: {param} x {factor:g} is not allowed ({error})') \
             from None
