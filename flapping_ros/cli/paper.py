@@ -246,7 +246,7 @@ class PaperRun:
         cfg = self.cfg
         return self._once('sensitivity', lambda: sensitivity_scores(
             cfg.mass, cfg.amplitude, cfg.sensitivity_re_f, constants=cfg.c, step=cfg.perturbation,
-            v0=cfg.v0,             workers=cfg.workers, progress=cfg.progress))
+            v0=cfg.v0, workers=cfg.workers, progress=cfg.progress))
 
     def headline(self):
         """Re_f*, tau'*, St* at the configured M, A (cheap; no figure needed)."""
@@ -276,7 +276,7 @@ class PaperRun:
             curves.append((re, alpha, lift_coefficient(alpha, re, constants=c)
                            / drag_coefficient(alpha, re, constants=c), eq))
             rows.extend((re, math.degrees(a), 0.5 * math.tan(a)) for a in eq)
-        plot_fig2(maps, transect, curves, c, self.path('fig2_coefficients.png'))
+        plot_fig2(maps, transect, curves, constants=c, path=self.path('fig2_coefficients.png'))
         keys = ['alpha', 'lift', 'drag', 'lift_attached', 'lift_separated', 'drag_attached',
                 'drag_separated']
         np.savetxt(self.path('fig2_transects.csv'), np.column_stack(
@@ -297,7 +297,8 @@ class PaperRun:
         traj = trajectories(cfg.mass, cfg.amplitude, re_f, cfg.t_end, constants=cfg.c, v0=cfg.v0,
                             workers=cfg.workers, progress=cfg.progress)
         curve, sweep, diagram = self.curve(), self.sweep(), self.diagram()
-        plot_fig3(traj, curve, sweep, diagram, diagram.re_f_star, self.path('fig3_dynamics.png'))
+        plot_fig3(traj, curve, sweep, diagram, diagram.re_f_star,
+                  path=self.path('fig3_dynamics.png'))
         with open(self.path('fig3_trajectories.csv'), 'w', encoding='utf-8') as stream:
             stream.write('re_f,t,x,v_x\n')
             for r, t, x, v in zip(traj.re_f, traj.t, traj.x, traj.v):
@@ -324,7 +325,7 @@ class PaperRun:
             map_amplitudes=np.geomspace(*cfg.amplitude_range, n), constants=cfg.c, v0=cfg.v0,
             tau_star_re_f=cfg.sensitivity_re_f, workers=cfg.workers, progress=cfg.progress)
         fold = self._cache.get('fold_map')   # panel (e) if the bifurcation stage made it
-        plot_fig4(maps, fold, self.path('fig4_parameter_maps.png'))
+        plot_fig4(maps, fold, path=self.path('fig4_parameter_maps.png'))
         for name in maps.write(cfg.out):
             self.files.append(name)
         self.results['fig4'] = maps.summary()
@@ -332,14 +333,14 @@ class PaperRun:
     def fig5(self):
         from flapping_ros.paper.figures import plot_fig5
         result = self.sensitivity()
-        plot_fig5(result, self.path('fig5_sensitivity.png'))
+        plot_fig5(result, path=self.path('fig5_sensitivity.png'))
         result.write_csv(self.path('fig5_sensitivity.csv'), constants=self.cfg.c)
         self.results['fig5'] = result.as_dict()
 
     def bifurcation(self):
         from flapping_ros.paper.figures import plot_bifurcation
         diagram, sweep, fold = self.diagram(), self.sweep(), self.fold_map()
-        plot_bifurcation(diagram, sweep, fold, self.path('bifurcation.png'))
+        plot_bifurcation(diagram, sweep, fold, path=self.path('bifurcation.png'))
         diagram.write_csv(self.path('bifurcation_branches.csv'))
         if fold is not None:
             fold.write_csv(self.path('fold_map.csv'))

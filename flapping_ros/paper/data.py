@@ -103,8 +103,12 @@ class Trajectories:
 
 
 def trajectories(mass=1.0, amplitude=1.0, re_f=TRAJECTORY_RE_F, t_end=30.0, *, constants=PAPER,
-                 v0=PAPER_INITIAL_SPEED, per_period=40, workers=None, progress=True):
-    """Reference runs for each Re_f (on every core) and their early-time growth fits."""
+                 v0=PAPER_INITIAL_SPEED, per_period=40, workers=1, progress=False):
+    """Reference runs for each Re_f and their early-time growth fits.
+
+    On ``workers`` processes (default 1: this process; None: every core); a progress bar on
+    stderr if ``progress``.
+    """
     re_f = np.asarray(re_f, dtype=float)
     tasks = [(mass, amplitude, float(r), t_end, v0, constants, per_period) for r in re_f[::-1]]
     bar = Progress(len(tasks), 'Fig. 3 trajectories', enabled=progress)
@@ -142,7 +146,7 @@ class TerminalCurve:
 
 
 def terminal_curve(mass=1.0, amplitude=1.0, re_f_range=(10.0, 1.0e5), *, n=121, constants=PAPER,
-                   v0=PAPER_INITIAL_SPEED, n_fits=13, workers=None, progress=True):
+                   v0=PAPER_INITIAL_SPEED, n_fits=13, workers=1, progress=False):
     """St, Re_U (from v_x'(0) = v0) and tau' over log-spaced Re_f; tau' also fitted to runs."""
     re_f = np.geomspace(*re_f_range, n)
     batch = terminal_states_batch(mass, amplitude, re_f, constants=constants, v0=v0)

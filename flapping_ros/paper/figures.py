@@ -1,5 +1,9 @@
-"""The paper's figures (and the bifurcation figure beyond it) as PNG files, with matplotlib (Agg).
+"""The paper's figures (and the bifurcation figure beyond it), with matplotlib.
 
+Each ``plot_*`` function draws on a :class:`matplotlib.figure.Figure` (a new one, or the
+``fig``/``ax`` given), saves it atomically when a ``path`` is given, and returns the Figure.
+No pyplot and no backend choice here: the figures do not touch pyplot's global state, so a
+notebook shows them inline and the command line writes PNG files with any backend.
 Plotting only: the numbers come from :mod:`paper_data`, :mod:`parameter_maps`,
 :mod:`sensitivity`, :mod:`bifurcation` and :mod:`hysteresis`. Colours follow the paper
 (cyan to magenta over Re_f; green / cyan / purple for Re_f*, tau'*, St*).
@@ -7,18 +11,16 @@ Plotting only: the numbers come from :mod:`paper_data`, :mod:`parameter_maps`,
 import math
 
 import matplotlib
+import numpy as np
+from matplotlib import colors
+from matplotlib.figure import Figure
+from matplotlib.patches import Arc, FancyArrowPatch, Rectangle
 
-matplotlib.use('Agg')
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib import colors  # noqa: E402
-from matplotlib.patches import Arc, FancyArrowPatch, Rectangle  # noqa: E402
-
-from flapping_ros.model.coefficients import normal_drag, skin_friction_drag  # noqa: E402
-from flapping_ros.model.constants import CONSTANT_SYMBOLS, PAPER  # noqa: E402
+from flapping_ros.model.coefficients import normal_drag, skin_friction_drag
+from flapping_ros.model.constants import CONSTANT_SYMBOLS, PAPER
 
 DPI = 150
-RE_F_CMAP = plt.get_cmap('cool')
+RE_F_CMAP = matplotlib.colormaps['cool']
 SENSITIVITY_COLOURS = {'re_f_star': '#2ca02c', 'tau_star': '#17becf', 'st_star': '#9467bd'}
 
 
@@ -67,10 +69,19 @@ def _mark_re_f_star(ax, value, label=None, text=False):
 def _save(fig, path):
     """Write the figure completely or not at all (figure_files.save_figure)."""
     from flapping_ros.util.figure_files import save_figure
-    try:
-        return save_figure(fig, path, dpi=DPI)
-    finally:
-        plt.close(fig)
+    return save_figure(fig, path, dpi=DPI)
+
+
+def _finish(fig, path):
+    """Save ``fig`` to ``path`` (if given) and return it."""
+    if path is not None:
+        _save(fig, path)
+    return fig
+
+
+def _new_figure(fig, figsize):
+    """``fig``, or a new constrained-layout Figure of ``figsize`` [inches] (no pyplot)."""
+    return Figure(figsize=figsize, layout='constrained') if fig is None else fig
 
 
 # --- Fig. 2 -------------------------------------------------------------------------------
@@ -100,12 +111,16 @@ def _schematic(ax):
     ax.text(-1.55, 1.25, 'downstroke: plate heaves down,\nflies forward (+x)', fontsize=8)
 
 
-def plot_fig2(maps, transect, ratio_curves, c=PAPER, path='fig2_coefficients.png'):
+def plot_fig2(maps, transect, ratio_curves, *, constants=PAPER, path=None, fig=None):
     """Fig. 2: (a) sketch, (b, c) C_L and C_D maps, (d, e) transects, (f) C_L/C_D vs alpha.
 
     ``ratio_curves``: list of (Re, alpha array, ratio array, equilibrium angles).
+    Draws on ``fig`` (default: a new 14 x 8.2 in Figure), writes ``path`` if given, and
+    returns the Figure.
     """
-    fig, axes = plt.subplots(2, 3, figsize=(14, 8.2), constrained_layout=True)
+    c = constants
+    fig = _new_figure(fig, (14, 8.2))
+    axes = fig.subplots(2, 3)
     ax = axes[0, 0]
     _schematic(ax)
     _label(ax, 'a')
@@ -168,7 +183,7 @@ def plot_fig2(maps, transect, ratio_curves, c=PAPER, path='fig2_coefficients.png
     ax.set_ylabel(r'$C_L / C_D$')
     _legend(ax, fontsize=7, loc='upper right')
     _label(ax, 'f')
-    return _save(fig, path)
+    return _finish(fig, path)
 
 
 # --- Fig. 3 -------------------------------------------------------------------------------
@@ -202,10 +217,13 @@ def _draw_branches(ax, diagram, y='re_u', scale=1.0, label=True, stationary=True
                 label=f'fold $Re_f = {fold.re_f:.4f}$' if label else None)
 
 
-def plot_fig3(traj, curve, sweep, diagram, re_f_star, path='fig3_dynamics.png'):
+def plot_fig3(traj, curve, sweep, diagram, re_f_star, *, path=None, fig=None):
     """Fig. 3: (a) x' and (b) v_x' vs t' with the early-time inset, (c) Re_U vs Re_f,
-    (d) the hysteresis loop of the stepwise sweeps, (e) St and (f) tau' vs Re_f."""
-    fig, axes = plt.subplots(2, 3, figsize=(15, 9), constrained_layout=True)
+    (d) the hysteresis loop of the stepwise sweeps, (e) St and (f) tau' vs Re_f.
+
+    Draws on ``fig`` (default: a new Figure), writes ``path`` if given, returns the Figure."""
+    fig = _new_figure(fig, (15, 9))
+    axes = fig.subplots(2, 3)
     ax = axes[0, 0]
     spacing = 0.0
     for i, (r, t, x) in enumerate(zip(traj.re_f, traj.t, traj.x)):
@@ -306,18 +324,20 @@ def plot_fig3(traj, curve, sweep, diagram, re_f_star, path='fig3_dynamics.png'):
     ax.set_ylabel(r"growth (+) / decay (-) time $\tau'$ [periods]")
     _legend(ax, fontsize=7, loc='lower right')
     _label(ax, 'f')
-    return _save(fig, path)
+    return _finish(fig, path)
 
 
 # --- Fig. 4 -------------------------------------------------------------------------------
-def plot_fig4(maps, fold_map=None, path='fig4_parameter_maps.png'):
+def plot_fig4(maps, fold_map=None, *, path=None, fig=None):
     """Fig. 4: (a) St and (b) tau' over (Re_f, A) per M; (c) Re_f*(M, A); (d) A tau'*/M;
-    (e, beyond the paper) the fold Re_f over (M, A)."""
+    (e, beyond the paper) the fold Re_f over (M, A).
+
+    Draws on ``fig`` (default: a new Figure), writes ``path`` if given, returns the Figure."""
     n_m = maps.masses.size
     cols = max(n_m, 3)
-    fig, axes = plt.subplots(3, cols, figsize=(4.6 * cols, 11.5), constrained_layout=True,
-                             squeeze=False)
-    st_cmap = plt.get_cmap('plasma_r').copy()
+    fig = _new_figure(fig, (4.6 * cols, 11.5))
+    axes = fig.subplots(3, cols, squeeze=False)
+    st_cmap = matplotlib.colormaps['plasma_r'].copy()
     st_cmap.set_over('#0b0b5e')   # St -> infinity (stationary): dark blue, as in the paper
     st_cmap.set_bad('0.6')        # no fixed point found
     st = np.where(np.isinf(maps.strouhal), 1e9, maps.strouhal)
@@ -376,15 +396,22 @@ def plot_fig4(maps, fold_map=None, path='fig4_parameter_maps.png'):
         _label(ax, letter)
     for j in range(len(panels), cols):
         axes[2, j].axis('off')
-    return _save(fig, path)
+    return _finish(fig, path)
 
 
 # --- Fig. 5 -------------------------------------------------------------------------------
-def plot_fig5(result, path='fig5_sensitivity.png', floor=0.01, ceiling=1e3):
-    """Fig. 5: bar chart of S_{Q,p} for Re_f* (green), tau'* (cyan), St* (purple)."""
+def plot_fig5(result, *, path=None, floor=0.01, ceiling=1e3, ax=None):
+    """Fig. 5: bar chart of S_{Q,p} for Re_f* (green), tau'* (cyan), St* (purple).
+
+    Draws on ``ax`` (default: a new 11 x 4.6 in Figure), writes ``path`` if given, and
+    returns the Figure."""
     from flapping_ros.studies.sensitivity import OUTPUT_SYMBOLS, OUTPUTS, PAPER_ORDER
 
-    fig, ax = plt.subplots(figsize=(11, 4.6), constrained_layout=True)
+    if ax is None:
+        fig = _new_figure(None, (11, 4.6))
+        ax = fig.subplots()
+    else:
+        fig = ax.figure
     width = 0.26
     x = np.arange(len(PAPER_ORDER))
     for k, q in enumerate(OUTPUTS):
@@ -431,14 +458,17 @@ def plot_fig5(result, path='fig5_sensitivity.png', floor=0.01, ceiling=1e3):
     order = sorted(range(len(labels)), key=lambda i: labels[i].startswith('one-sided'))
     ax.legend([handles[i] for i in order], [labels[i] for i in order], loc='center left',
               fontsize=10)
-    return _save(fig, path)
+    return _finish(fig, path)
 
 
 # --- beyond the paper ---------------------------------------------------------------------
-def plot_bifurcation(diagram, sweep=None, fold_map=None, path='bifurcation.png'):
+def plot_bifurcation(diagram, sweep=None, fold_map=None, *, path=None, fig=None):
     """Flight branches against Re_f: (a) Re_U, full range; (b) the hysteresis window with the
-    stepwise sweeps; (c) the multiplier; (d) the fold Re_f over (M, A)."""
-    fig, axes = plt.subplots(2, 2, figsize=(12.5, 9.5), constrained_layout=True)
+    stepwise sweeps; (c) the multiplier; (d) the fold Re_f over (M, A).
+
+    Draws on ``fig`` (default: a new Figure), writes ``path`` if given, returns the Figure."""
+    fig = _new_figure(fig, (12.5, 9.5))
+    axes = fig.subplots(2, 2)
     ax = axes[0, 0]
     _draw_branches(ax, diagram, stationary=False)
     ax.set_xscale('log')
@@ -511,4 +541,4 @@ def plot_bifurcation(diagram, sweep=None, fold_map=None, path='bifurcation.png')
     else:
         ax.axis('off')
     _label(ax, 'd')
-    return _save(fig, path)
+    return _finish(fig, path)

@@ -1,4 +1,4 @@
-"""PNG figures of a recording's analysis (matplotlib, Agg backend; no ROS import).
+"""Figures of a recording's analysis (matplotlib Figure objects, no pyplot; no ROS import).
 
 * ``velocity.png``: v_x' against t' with the half-stroke averages, segments shaded and labelled.
 * ``early_growth.png``: |U'| on a log axis against t' with each segment's fitted exponential
@@ -17,11 +17,28 @@ from flapping_ros.util.figure_files import save_figure
 CURVE_POINTS = 24
 
 
-def _pyplot():
+def _figure_and_axis(ax, figsize):
+    """(Figure, Axes): those of ``ax``, or a new Figure of ``figsize`` [inches] without pyplot
+    (no global state and no backend choice: a notebook shows it, files need no display)."""
+    if ax is not None:
+        return ax.figure, ax
+    from matplotlib.figure import Figure
+    figure = Figure(figsize=figsize)
+    return figure, figure.subplots()
+
+
+def _colors():
     import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
-    return plt
+    return matplotlib.rcParams['axes.prop_cycle'].by_key()['color']
+
+
+def _finish(figure, path, own):
+    """Tidy a figure this module made, write ``path`` (if given), return the Figure."""
+    if own:
+        figure.tight_layout()
+    if path is not None:
+        save_figure(figure, path, dpi=130)
+    return figure
 
 
 def _several_runs(analysis):
@@ -34,11 +51,11 @@ def _label(result, runs=False):
     return f'{index}: Re$_f$={result.re_f:g}, A={result.amplitude:g}, M={result.mass:g}'
 
 
-def velocity_figure(analysis, path, max_points=20000):
-    """v_x'(t') with the segments marked."""
-    plt = _pyplot()
-    figure, axis = plt.subplots(figsize=(9, 4.2))
-    colors = plt.rcParams['axes.prop_cycle'].by_key()['color']
+def velocity_figure(analysis, path=None, max_points=20000, *, ax=None):
+    """v_x'(t') with the segments marked, on ``ax`` (default: a new Figure); writes ``path``
+    if given and returns the Figure."""
+    figure, axis = _figure_and_axis(ax, (9, 4.2))
+    colors = _colors()
     for i, data in enumerate(analysis.segments):
         result, color = data.result, colors[i % len(colors)]
         step = max(1, len(data.t) // max(1, max_points // max(1, len(analysis.segments))))
@@ -52,19 +69,14 @@ def velocity_figure(analysis, path, max_points=20000):
     axis.set_ylabel("v$_x$' (chords per period)")
     axis.set_title("Forward speed: samples (lines) and half-stroke averages U' (dots)")
     axis.legend(fontsize=7, loc='best')
-    figure.tight_layout()
-    try:
-        save_figure(figure, path, dpi=130)
-    finally:
-        plt.close(figure)
-    return path
+    return _finish(figure, path, ax is None)
 
 
-def early_growth_figure(analysis, path):
-    """Log-linear |U'| against t' with the fitted exponential of every segment."""
-    plt = _pyplot()
-    figure, axis = plt.subplots(figsize=(9, 4.2))
-    colors = plt.rcParams['axes.prop_cycle'].by_key()['color']
+def early_growth_figure(analysis, path=None, *, ax=None):
+    """Log-linear |U'| against t' with the fitted exponential of every segment, on ``ax``
+    (default: a new Figure); writes ``path`` if given and returns the Figure."""
+    figure, axis = _figure_and_axis(ax, (9, 4.2))
+    colors = _colors()
     for i, data in enumerate(analysis.segments):
         result, color = data.result, colors[i % len(colors)]
         speed = np.abs(data.strokes.mean_speed)
@@ -84,12 +96,7 @@ def early_growth_figure(analysis, path):
     axis.set_ylabel("|U'| (half-stroke average)")
     axis.set_title("Early exponential growth or decay; black lines: fits giving tau'")
     axis.legend(fontsize=7, loc='best')
-    figure.tight_layout()
-    try:
-        save_figure(figure, path, dpi=130)
-    finally:
-        plt.close(figure)
-    return path
+    return _finish(figure, path, ax is None)
 
 
 def model_curve(mass, amplitude, constants, re_f_values):
@@ -99,11 +106,11 @@ def model_curve(mass, amplitude, constants, re_f_values):
                                             constants=constants).strouhal, dtype=float)
 
 
-def strouhal_figure(analysis, path, progress=None, curve_points=CURVE_POINTS):
-    """St against Re_f: measured (settled segments), predicted, and the model curve."""
+def strouhal_figure(analysis, path=None, progress=None, curve_points=CURVE_POINTS, *, ax=None):
+    """St against Re_f: measured (settled segments), predicted, and the model curve, on
+    ``ax`` (default: a new Figure); writes ``path`` if given and returns the Figure."""
     from flapping_ros.model.stability import critical_re_f
-    plt = _pyplot()
-    figure, axis = plt.subplots(figsize=(6.5, 4.5))
+    figure, axis = _figure_and_axis(ax, (6.5, 4.5))
     flights = [d for d in analysis.segments if d.result.state == 'flight' and d.result.settled]
     groups = {}
     for data in analysis.segments:
@@ -145,12 +152,7 @@ def strouhal_figure(analysis, path, progress=None, curve_points=CURVE_POINTS):
         axis.text(0.5, 0.5, 'no segment settled in flight', transform=axis.transAxes,
                   ha='center')
     axis.legend(fontsize=7, loc='best')
-    figure.tight_layout()
-    try:
-        save_figure(figure, path, dpi=130)
-    finally:
-        plt.close(figure)
-    return path
+    return _finish(figure, path, ax is None)
 
 
 def write_figures(analysis, directory, progress=None, curve_points=CURVE_POINTS):
@@ -165,7 +167,9 @@ def write_figures(analysis, directory, progress=None, curve_points=CURVE_POINTS)
     except OSError as error:
         raise FlappingInputError(f'cannot create the figure directory {directory}: '
                                  f'{error.strerror}; choose --out-dir') from None
-    return [velocity_figure(analysis, os.path.join(directory, 'velocity.png')),
-            early_growth_figure(analysis, os.path.join(directory, 'early_growth.png')),
-            strouhal_figure(analysis, os.path.join(directory, 'strouhal.png'), progress,
-                            curve_points)]
+    paths = [os.path.join(directory, name)
+             for name in ('velocity.png', 'early_growth.png', 'strouhal.png')]
+    velocity_figure(analysis, paths[0])
+    early_growth_figure(analysis, paths[1])
+    strouhal_figure(analysis, paths[2], progress, curve_points)
+    return paths

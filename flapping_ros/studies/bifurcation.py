@@ -359,8 +359,9 @@ class FoldMap:
         return path
 
 
-def fold_map(masses, amplitudes, *, constants=PAPER, workers=None, progress=True, method='auto'):
-    """Fold Re_f over the grid masses x amplitudes, on every core, with a progress bar.
+def fold_map(masses, amplitudes, *, constants=PAPER, workers=1, progress=False, method='auto'):
+    """Fold Re_f over the grid masses x amplitudes, on ``workers`` processes (default 1: this
+    process; None: every core), with a progress bar on stderr if ``progress``.
 
     By the exact similarity (module docstring) the fold depends on A/M only, so it is
     computed once per distinct A/M of the grid (as M = 1, A = A/M) and filled in.

@@ -1,7 +1,7 @@
 """The parameter maps of Fig. 4 (paper section 4): St, tau', Re_f*(M, A) and A tau'*/M.
 
 * St(M, A, Re_f): terminal state reached from v_x'(0) = 0.01, by the half-stroke return map
-  (:func:`flapping_ros.model.return_map.terminal_states_batch`), in chunks on every core.
+  (:func:`flapping_ros.model.return_map.terminal_states_batch`), in chunks on ``workers`` processes.
 * tau'(M, A, Re_f): exact Floquet growth/decay time of the stationary state
   (:func:`flapping_ros.model.stability.tau_prime`).
 * Re_f*(M, A): where the Floquet tau' changes sign, found numerically for each (M, A) by a
@@ -112,12 +112,12 @@ def check_axis(name, values):
 
 def compute_parameter_maps(masses=PAPER_MASSES, amplitudes=None, re_f=None, map_masses=None,
                            map_amplitudes=None, *, constants=PAPER, v0=PAPER_INITIAL_SPEED,
-                           tau_star_re_f=TAU_STAR_RE_F, workers=None, progress=True,
+                           tau_star_re_f=TAU_STAR_RE_F, workers=1, progress=False,
                            rows_per_task=2):
     """All of Fig. 4. Defaults: the paper's M in {0.1, 1, 10}, 64 log-spaced A in [0.1, 10]
     and Re_f in [10, 1e5], and a 64 x 64 (M, A) grid over [0.1, 10]^2 for panels (c), (d).
 
-    The St maps run on ``workers`` processes (default: all cores) in chunks of
+    The St maps run on ``workers`` processes (default 1: this process; None: all cores) in chunks of
     ``rows_per_task`` amplitudes; ``progress`` shows a text bar on stderr.
     """
     masses = check_axis('masses', masses)

@@ -94,8 +94,12 @@ def perturbed(base, param, factor):
 
 
 def sensitivity_scores(mass=1.0, amplitude=1.0, re_f=1.0e5, *, constants=PAPER, step=0.1,
-                       v0=PAPER_INITIAL_SPEED, workers=None, progress=True):
-    """All S_{Q,p} of Fig. 5 (19 model evaluations, run on every core)."""
+                       v0=PAPER_INITIAL_SPEED, workers=1, progress=False):
+    """All S_{Q,p} of Fig. 5 (19 model evaluations).
+
+    On ``workers`` processes (default 1: this process; None: every core); a progress bar on
+    stderr if ``progress``.
+    """
     if not (math.isfinite(step) and 0.0 < step < 1.0):
         raise FlappingInputError(f'sensitivity step must be in (0, 1), got {step!r}')
     cases = [constants] + [perturbed(constants, p, 1.0 + s)

@@ -106,8 +106,11 @@ class StepwiseSweep:
 
 
 def stepwise_sweep(mass, amplitude, re_f_values, *, constants=PAPER, v0=PAPER_INITIAL_SPEED,
-                   workers=None, progress=True, **options):
-    """The paper's up and down sweeps over ``re_f_values`` (sorted here), on two cores.
+                   workers=1, progress=False, **options):
+    """The paper's up and down sweeps over ``re_f_values`` (sorted here).
+
+    The two sweeps run on ``workers`` processes (default 1: one after the other here; 2 or
+    None: side by side); a progress bar on stderr if ``progress``.
 
     ``options`` go to :func:`hold` (rel_tol, floor, max_strokes, rtol, atol).
     """

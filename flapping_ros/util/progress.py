@@ -83,12 +83,15 @@ def default_workers():
         return max(1, os.cpu_count() or 1)
 
 
-def map_tasks(func, tasks, workers=None, progress=None, weights=None):
+def map_tasks(func, tasks, workers=1, progress=None, weights=None):
     """``[func(*task) for task in tasks]`` on ``workers`` processes, in task order.
 
     ``progress`` (a :class:`Progress`) advances by ``weights[i]`` (default 1) when task i ends.
-    With ``workers == 1`` everything runs in this process (no pickling, easy debugging).
-    Tasks are submitted in the given order: put the longest first for a balanced finish.
+    With ``workers == 1`` (the default) everything runs in this process (no pickling, easy
+    debugging); ``None`` means every core. The pool uses the platform's default start
+    method (fork, forkserver or spawn), so ``func`` and the tasks must be picklable, module-
+    level names. Tasks are submitted in the given order: put the longest first for a
+    balanced finish.
     """
     workers = default_workers() if workers is None else int(workers)
     weights = [1] * len(tasks) if weights is None else list(weights)
@@ -99,10 +102,7 @@ def map_tasks(func, tasks, workers=None, progress=None, weights=None):
             if progress is not None:
                 progress.update(weights[i])
         return results
-    context = multiprocessing.get_context('fork' if 'fork' in
-                                          multiprocessing.get_all_start_methods() else None)
-    with concurrent.futures.ProcessPoolExecutor(max_workers=min(workers, len(tasks)),
-                                                mp_context=context) as pool:
+    with concurrent.futures.ProcessPoolExecutor(max_workers=min(workers, len(tasks))) as pool:
         futures = {pool.submit(func, *task): i for i, task in enumerate(tasks)}
         for future in concurrent.futures.as_completed(futures):
             i = futures[future]
@@ -112,7 +112,7 @@ def map_tasks(func, tasks, workers=None, progress=None, weights=None):
     return results
 
 
-def map_tasks_reporting(func, tasks, workers=None, progress=None):
+def map_tasks_reporting(func, tasks, workers=1, progress=None):
     """Like :func:`map_tasks` for long tasks that report their own progress.
 
     ``func(*task, report)`` is called with ``report(n)`` that advances ``progress`` by ``n``
@@ -126,13 +126,10 @@ def map_tasks_reporting(func, tasks, workers=None, progress=None):
 
     if workers <= 1 or len(tasks) <= 1:
         return [func(*task, local_report) for task in tasks]
-    context = multiprocessing.get_context('fork' if 'fork' in
-                                          multiprocessing.get_all_start_methods() else None)
-    manager = context.Manager()
+    manager = multiprocessing.Manager()
     try:
         messages = manager.Queue()
-        with concurrent.futures.ProcessPoolExecutor(max_workers=min(workers, len(tasks)),
-                                                    mp_context=context) as pool:
+        with concurrent.futures.ProcessPoolExecutor(max_workers=min(workers, len(tasks))) as pool:
             futures = [pool.submit(_call_with_queue, func, task, messages) for task in tasks]
             pending = set(futures)
             while pending:
