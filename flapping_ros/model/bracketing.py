@@ -1,7 +1,10 @@
 """Vectorised root bracketing (Illinois regula falsi) for many independent scalar equations.
 
-Used by the analyses that solve one equation per case (Re_f* per (M, A), the Re_f of a flight
-branch per speed, the speed of a branch per Re_f). Plain numpy, no model knowledge.
+Used by the analyses that solve one equation per case where each evaluation is a half-stroke
+map (the Re_f of a flight branch per speed, the speed of a branch per Re_f). Plain numpy, no
+model knowledge. Kept over ``scipy.optimize.elementwise.find_root`` for those because
+benchmarks/bench_bracketing.py measured 8.9 vs 11.6 map evaluations per branch Re_f, equal time,
+error 1.1e-14 vs 2.6e-14; for Re_f* per (M, A) find_root won and stability.py uses it.
 """
 import numpy as np
 

@@ -22,7 +22,6 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from flapping_ros.model.bracketing import solve_bracketed
 from flapping_ros.model.coefficients import stall_blend_slope_at_normal
 from flapping_ros.model.constants import PAPER, AeroConstants
 from flapping_ros.model.dynamics import stationary_growth_rate
@@ -177,7 +176,8 @@ def floquet_critical_re_f(mass: npt.ArrayLike, amplitude: npt.ArrayLike, *,
     """Re_f* [-] where the exact Floquet tau'(M, A, Re_f) changes sign, for each (M, A).
 
     Root of ln lambda_0(Re_f) (:func:`flapping_ros.model.stability.stationary_log_multiplier`,
-    increasing in Re_f, by quadrature) solved in log Re_f to ~1e-13; an independent check of
+    increasing in Re_f, by quadrature) solved in log Re_f to ~1e-14 by
+    ``scipy.optimize.elementwise.find_root``; an independent check of
     eq. 5.2 and of :func:`flapping_ros.model.stability.critical_re_f`.
 
     Parameters
@@ -206,12 +206,23 @@ def floquet_critical_re_f(mass: npt.ArrayLike, amplitude: npt.ArrayLike, *,
     shape = mass.shape
     m, a = mass.ravel(), amplitude.ravel()
 
-    def log_multiplier(x, idx):
-        return stationary_log_multiplier(m[idx], a[idx], np.exp(x), constants=constants)
+    # scipy's Chandrupatla (find_root) rather than our Illinois (bracketing.solve_bracketed):
+    # benchmarks/bench_bracketing.py measured 13 vs 36 multiplier evaluations per (M, A),
+    # 0.25 vs 0.46 s for 1024 points, both within 4.4e-16 of critical_re_f().
+    from scipy.optimize.elementwise import find_root
+
+    def log_multiplier(x, m_, a_):
+        return stationary_log_multiplier(m_, a_, np.exp(x), constants=constants)
 
     lo = np.full(m.size, math.log(bounds[0]))
     hi = np.full(m.size, math.log(bounds[1]))
-    f_lo, f_hi = log_multiplier(lo, np.arange(m.size)), log_multiplier(hi, np.arange(m.size))
-    root = np.exp(solve_bracketed(log_multiplier, lo, hi, f_lo, f_hi, xtol=1e-14))
+    f_lo, f_hi = log_multiplier(lo, m, a), log_multiplier(hi, m, a)
+    root = np.where(f_lo == 0.0, bounds[0], np.where(f_hi == 0.0, bounds[1], np.nan))
+    inside = (f_lo < 0.0) & (f_hi > 0.0)   # ln lambda_0 increases with Re_f
+    if np.any(inside):
+        found = find_root(log_multiplier, (lo[inside], hi[inside]),
+                          args=(m[inside], a[inside]),
+                          tolerances={'xatol': 1e-14, 'xrtol': 1e-14})
+        root[inside] = np.where(found.success, np.exp(found.x), np.nan)
     root = np.where(f_hi < 0, np.inf, np.where(f_lo > 0, 0.0, root))
     return root.reshape(shape) if shape else float(root[0])
