@@ -177,7 +177,7 @@ class LiveRig:
         t, x, vx = st.t, st.x, st.vx
         y = heave_position(t, amplitude, ScalarMath)
         vy = heave_velocity(t, amplitude, ScalarMath)
-        lift_x, lift_y, drag_x, drag_y = aero_forces(vx, vy, re_f=st.re_f, amplitude=amplitude,
+        lift_x, lift_y, drag_x, drag_y = aero_forces(vx, vy, amplitude, st.re_f,
                                                      constants=self._constants, xp=ScalarMath)
         length, speed, force = self._length, self._speed, self._force
         return RigSample(self.steps, self.stamp_ns(), t, x, vx, y, vy, (lift_x, lift_y),
