@@ -52,7 +52,8 @@ def main(argv=None):
     maps = compute_parameter_maps(amplitudes=np.geomspace(0.1, 10, n),
                                   re_f=np.geomspace(10, 1e5, n),
                                   map_masses=np.geomspace(0.1, 10, n),
-                                  map_amplitudes=np.geomspace(0.1, 10, n), workers=workers)
+                                  map_amplitudes=np.geomspace(0.1, 10, n), workers=workers,
+                                  progress=True)
     t_fast = time.perf_counter() - start
     cells = maps.strouhal.size
     print(f'fast: Fig. 4 maps, {maps.masses.size} x {n} x {n} = {cells} St/tau\' points and '
