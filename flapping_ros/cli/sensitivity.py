@@ -38,7 +38,7 @@ def add_arguments(parser):
 def _local(args, c, workers):
     from flapping_ros.studies.sensitivity import sensitivity_scores
 
-    return sensitivity_scores(c, args.mass, args.amplitude, args.re_f, args.step,
+    return sensitivity_scores(args.mass, args.amplitude, args.re_f, constants=c, step=args.step,
                               workers=workers, progress=not args.no_progress)
 
 
@@ -60,7 +60,7 @@ def run(args):
         if args.ranges or args.scheduler:
             raise FlappingInputError('--ranges and --scheduler need --global')
         local = _local(args, c, args.workers)
-        path = local.write_csv(os.path.join(out, 'local.csv'), c)
+        path = local.write_csv(os.path.join(out, 'local.csv'), constants=c)
         if args.json:
             print(dumps_json(local.as_dict()))
         else:

@@ -30,11 +30,15 @@ OUTPUTS = ('re_f_star', 'tau_star', 'st_star')
 OUTPUT_SYMBOLS = {'re_f_star': r"$Re_f^*$", 'tau_star': r"$\tau'^*$", 'st_star': r'$St^*$'}
 
 
-def outputs(c=PAPER, mass=1.0, amplitude=1.0, re_f=1.0e5, v0=PAPER_INITIAL_SPEED):
-    """(Re_f*, tau'*, St*) for constants ``c``."""
-    st = float(terminal_states_batch(mass, amplitude, re_f, c, v0).strouhal)
-    return (float(floquet_critical_re_f(mass, amplitude, c)),
-            float(tau_prime(mass, amplitude, re_f, c)), st)
+def outputs(mass=1.0, amplitude=1.0, re_f=1.0e5, *, constants=PAPER, v0=PAPER_INITIAL_SPEED):
+    """(Re_f*, tau'*, St*) for ``constants``: floquet Re_f*, tau' and St at (M, A, Re_f)."""
+    st = float(terminal_states_batch(mass, amplitude, re_f, constants=constants, v0=v0).strouhal)
+    return (float(floquet_critical_re_f(mass, amplitude, constants=constants)),
+            float(tau_prime(mass, amplitude, re_f, constants=constants)), st)
+
+
+def _outputs_task(constants, mass, amplitude, re_f, v0):
+    return outputs(mass, amplitude, re_f, constants=constants, v0=v0)
 
 
 @dataclasses.dataclass
@@ -67,37 +71,42 @@ class SensitivityResult:
         return {'step': self.step, 'mass': self.mass, 'amplitude': self.amplitude,
                 're_f': self.re_f, 'nominal': self.nominal, 'scores': self.scores()}
 
-    def write_csv(self, path, c=PAPER):
+    def write_csv(self, path, *, constants=PAPER):
         with open(path, 'w', encoding='utf-8') as stream:
             stream.write('output,parameter,symbol,p0,q0,q_minus,q_plus,s_minus,s_plus,score\n')
             for q in OUTPUTS:
                 for p in PAPER_ORDER:
                     low, high = self.one_sided(q, p)
-                    stream.write(f'{q},{p},"{CONSTANT_SYMBOLS[p]}",{getattr(c, p):.10g},'
+                    stream.write(f'{q},{p},"{CONSTANT_SYMBOLS[p]}",{getattr(constants, p):.10g},'
                                  f'{self.nominal[q]:.12g},{self.minus[q][p]:.12g},'
                                  f'{self.plus[q][p]:.12g},{low:.8g},{high:.8g},'
                                  f'{self.score(q, p):.8g}\n')
         return path
 
 
-def perturbed(c, param, factor):
-    """``c`` with one constant multiplied by ``factor`` (validated)."""
+def perturbed(base, param, factor):
+    """The constants ``base`` with one constant multiplied by ``factor`` (validated)."""
     try:
-        return c.replace(**{param: getattr(c, param) * factor})
+        return base.replace(**{param: getattr(base, param) * factor})
     except FlappingInputError as error:
         raise FlappingInputError(f'sensitivity: {param} x {factor:g} is not allowed ({error})') \
             from None
 
 
-def sensitivity_scores(c=PAPER, mass=1.0, amplitude=1.0, re_f=1.0e5, step=0.1,
-                       v0=PAPER_INITIAL_SPEED, workers=None, progress=True):
-    """All S_{Q,p} of Fig. 5 (19 model evaluations, run on every core)."""
+def sensitivity_scores(mass=1.0, amplitude=1.0, re_f=1.0e5, *, constants=PAPER, step=0.1,
+                       v0=PAPER_INITIAL_SPEED, workers=1, progress=False):
+    """All S_{Q,p} of Fig. 5 (19 model evaluations).
+
+    On ``workers`` processes (default 1: this process; None: every core); a progress bar on
+    stderr if ``progress``.
+    """
     if not (math.isfinite(step) and 0.0 < step < 1.0):
         raise FlappingInputError(f'sensitivity step must be in (0, 1), got {step!r}')
-    cases = [c] + [perturbed(c, p, 1.0 + s) for p in PAPER_ORDER for s in (-step, step)]
+    cases = [constants] + [perturbed(constants, p, 1.0 + s)
+                           for p in PAPER_ORDER for s in (-step, step)]
     bar = Progress(len(cases), 'Fig. 5 sensitivity', enabled=progress)
     try:
-        values = map_tasks(outputs, [(k, mass, amplitude, re_f, v0) for k in cases],
+        values = map_tasks(_outputs_task, [(k, mass, amplitude, re_f, v0) for k in cases],
                            workers=workers, progress=bar)
     finally:
         bar.close()
