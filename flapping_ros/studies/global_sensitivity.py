@@ -25,8 +25,9 @@ MODEL_OUTPUTS = ('st_star', 'tau_star', 're_f_star', 'fold_re_f')
 #: Default half-width of the ranges, relative (+-5 %: +-10 % on all nine reaches
 #: 2 C_L^{pi/4} <= C_D^{pi/2,HR}, where no flight state exists).
 DEFAULT_RELATIVE_RANGE = 0.05
-#: Model evaluations per task sent to a worker (fixed: results independent of worker count).
-CHUNK = 16
+#: Model evaluations per task sent to a worker (fixed: results independent of worker count;
+#: large enough for the vectorised model to run on long arrays).
+CHUNK = 128
 
 
 def default_ranges(c=PAPER, relative=DEFAULT_RELATIVE_RANGE, names=tuple(CONSTANT_SPECS)):
@@ -61,7 +62,13 @@ def ranges_from_yaml(path):
 
 @dataclasses.dataclass(frozen=True)
 class ConstantsModel:
-    """Picklable model for Sobol: rows of the varied constants -> outputs at one (M, A, Re_f)."""
+    """Picklable model for Sobol: rows of the varied constants -> outputs at one (M, A, Re_f).
+
+    ``batched`` (default): St* and the fold for all rows at once, vectorised over the samples
+    (:mod:`flapping_ros.studies.batched_terminal`, :mod:`flapping_ros.studies.batched_fold`);
+    False: one row at a time through ``terminal_states_batch`` and ``find_fold`` (the
+    baseline of ``benchmarks/bench_sobol.py``). Both agree to the solvers' tolerances (tests).
+    """
 
     names: tuple
     base: object
@@ -69,26 +76,45 @@ class ConstantsModel:
     amplitude: float = 1.0
     re_f: float = 1.0e5
     outputs: tuple = MODEL_OUTPUTS
+    batched: bool = True
 
     def __call__(self, rows):
-        from flapping_ros.model.return_map import terminal_states_batch
         from flapping_ros.model.stability import critical_re_f, tau_prime
-        from flapping_ros.studies.bifurcation import find_fold
+        from flapping_ros.studies.constants_batch import ConstantsBatch
 
-        out = {k: np.empty(len(rows)) for k in self.outputs}
-        for i, row in enumerate(rows):
-            c = self.base.replace(**{n: float(v) for n, v in zip(self.names, row)})
-            if 'st_star' in out:
-                out['st_star'][i] = float(terminal_states_batch(self.mass, self.amplitude,
-                                                                self.re_f, c).strouhal)
+        batch = ConstantsBatch.from_rows(self.names, rows, self.base)
+        out = {k: np.empty(len(batch)) for k in self.outputs}
+        for i, c in enumerate(batch.samples):
             if 'tau_star' in out:
                 out['tau_star'][i] = float(tau_prime(self.mass, self.amplitude, self.re_f, c))
             if 're_f_star' in out:
                 out['re_f_star'][i] = float(critical_re_f(c))
+        if self.batched:
+            self._batched(batch, out)
+        else:
+            self._one_by_one(batch, out)
+        return out
+
+    def _batched(self, batch, out):
+        from flapping_ros.studies.batched_fold import lowest_folds
+        from flapping_ros.studies.batched_terminal import terminal_strouhal
+
+        if 'st_star' in out:
+            out['st_star'][:] = terminal_strouhal(self.mass, self.amplitude, self.re_f, batch)
+        if 'fold_re_f' in out:
+            out['fold_re_f'][:] = lowest_folds(self.mass, self.amplitude, batch).re_f
+
+    def _one_by_one(self, batch, out):
+        from flapping_ros.model.return_map import terminal_states_batch
+        from flapping_ros.studies.bifurcation import find_fold
+
+        for i, c in enumerate(batch.samples):
+            if 'st_star' in out:
+                out['st_star'][i] = float(terminal_states_batch(self.mass, self.amplitude,
+                                                                self.re_f, c).strouhal)
             if 'fold_re_f' in out:
                 fold = find_fold(self.mass, self.amplitude, c)
                 out['fold_re_f'][i] = math.nan if fold is None else fold.re_f
-        return out
 
 
 @dataclasses.dataclass

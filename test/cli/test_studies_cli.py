@@ -156,3 +156,78 @@ def test_flight_csv_needs_exactly_one_target(tmp_path, capsys):
     data.write_text('mass,amplitude,re_f,u_prime,strouhal\n1,1,1e5,10,0.2\n')
     code, _, err = run_cli(capsys, 'calibrate', 'flight', str(data), '--out', str(tmp_path))
     assert code == 2 and 'exactly one' in err
+
+
+FLIGHT_ROWS = ((1.0, 1.0, 1.0e5), (2.0, 0.5, 1.0e4), (1.0, 2.0, 3.0e3))
+
+
+def _solve_ivp_strouhal(mass, amplitude, re_f, c, strokes=12):
+    """St of the periodic orbit by solve_ivp (reference_run, the paper's tolerances): started
+    at the fixed point of the return map and integrated for ``strokes`` strokes, so the orbit
+    is solve_ivp's own; U' is the last stroke's mean speed and must have settled."""
+    from flapping_ros.model.integrate import reference_run
+    from flapping_ros.model.return_map import terminal_state
+
+    v0 = terminal_state(mass, amplitude, re_f, c).branch.speed_at_stroke_start
+    run = reference_run(mass, amplitude, re_f, float(strokes), v0=v0, c=c,
+                        t_eval=np.arange(strokes - 2, strokes + 1, dtype=float))
+    u_last, u_before = np.diff(run.y[0])[::-1]
+    assert abs(u_last - u_before) < 1e-6 * u_last  # settled far below the 0.1 % noise
+    return 2.0 * amplitude / u_last
+
+
+def test_calibrate_flight_csv_through_the_cli(tmp_path, capsys):
+    """Free-flight St from solve_ivp at C_L^I = 4.5 with seeded 0.1 % noise (and that sigma)
+    is fitted back through `calibrate flight --json` within 3 standard errors."""
+    true = PAPER.replace(c_l_i=4.5)
+    rng = np.random.default_rng(4)
+    lines = ['mass,amplitude,re_f,strouhal,sigma']
+    for m, a, r in FLIGHT_ROWS:
+        st = _solve_ivp_strouhal(m, a, r, true)
+        lines.append(f'{m},{a},{r},{st * (1 + 1e-3 * rng.normal()):.12g},{1e-3 * st:.6g}')
+    data = tmp_path / 'flight.csv'
+    data.write_text('\n'.join(lines) + '\n')
+    out = tmp_path / 'fit'
+    code, stdout, err = run_cli(capsys, 'calibrate', 'flight', str(data), '--free', 'c_l_i',
+                                '--out', str(out), '--json', '--no-progress')
+    assert code == 0, err
+    doc = json.loads(stdout)
+    assert {'constants', 'standard_errors', 'correlation', 'free', 'residual_rms'} <= set(doc)
+    assert doc['free'] == ['c_l_i'] and doc['correlation'] == [[1.0]]
+    assert doc['covariance_scale'] == 'measurement sigmas'
+    se = doc['standard_errors']['c_l_i']
+    assert 0 < se < 0.1
+    assert abs(doc['constants']['c_l_i'] - 4.5) < 3 * se
+    assert AeroConstants.from_yaml(out / 'constants.yaml').c_l_i == doc['constants']['c_l_i']
+    assert (out / 'residuals.png').read_bytes()[:4] == b'\x89PNG'
+
+
+FLIGHT_HEADER = 'mass,amplitude,re_f,strouhal'
+BAD_FLIGHT = [
+    ('mass,amplitude,strouhal', ['1,1,0.2'], 'missing column(s) re_f'),
+    (FLIGHT_HEADER, ['1,1,nan,0.2'], 'not finite'),
+    (FLIGHT_HEADER, ['1,-1,1e4,0.2'], 'must be > 0'),
+    (FLIGHT_HEADER, ['1,1,1e4,-0.2'], 'must be'),
+    (FLIGHT_HEADER + ',extra', ['1,1,1e4,0.2,3'], 'unknown column'),
+]
+
+
+@pytest.mark.parametrize('header, rows, match', BAD_FLIGHT)
+def test_bad_flight_csv_is_one_line_and_exit_2(tmp_path, capsys, header, rows, match):
+    data = tmp_path / 'f.csv'
+    data.write_text('\n'.join([header] + rows) + '\n')
+    code, out, err = run_cli(capsys, 'calibrate', 'flight', str(data), '--out',
+                             str(tmp_path / 'o'), '--no-progress')
+    assert code == 2 and out == ''
+    assert len(err.strip().splitlines()) == 1 and match in err, err
+    assert err.startswith('flapping-ros calibrate: error:')
+
+
+@pytest.mark.parametrize('free, match', [('c_l_i,c_d_i', 'at least'),
+                                         ('c_l_zz', 'unknown constant')])
+def test_flight_too_few_rows_or_unknown_constant(tmp_path, capsys, free, match):
+    data = tmp_path / 'f.csv'
+    data.write_text(FLIGHT_HEADER + '\n1,1,1e4,0.2\n')
+    code, _, err = run_cli(capsys, 'calibrate', 'flight', str(data), '--free', free, '--out',
+                           str(tmp_path / 'o'), '--no-progress')
+    assert code == 2 and len(err.strip().splitlines()) == 1 and match in err, err
