@@ -29,8 +29,17 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- rosdep has no key for the mcap library itself; this pip key installs it as a dependency. -->
   <exec_depend>mcap-ros2-support</exec_depend>
+  <!-- The studies (calibrate, uncertainty, sensitivity) need SALib, dask and distributed
+       (requirements.txt). rosdistro's rosdep/python.yaml and base.yaml (snapshot of
+       2026-08-22) have no key for any of them (nor a -pip key), so they cannot be declared
+       here; install them with `pip install -r requirements.txt` (docs/dependencies.md).
+       The bag reader's optional zstandard / lz4 decompressors come with mcap (no rosdep key
+       either). -->
 
   <test_depend>python3-pytest</test_depend>
+  <!-- rosbags: the tests' independent MCAP reader; psutil: the tests' socket checks. -->
+  <test_depend>python3-rosbags-pip</test_depend>
+  <test_depend>python3-psutil</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -9,9 +9,21 @@ separately started cluster).
 The local cluster listens on 127.0.0.1 only and its dashboard is off (``dashboard_address=None``;
 the scheduler's small HTTP endpoint for health and metrics, which Dask always starts, is put on
 127.0.0.1 at a free port): nothing binds a non-loopback address.
+
+Shutdown: the local cluster is started when the first tasks are sent (a command that ends
+early, e.g. on bad input, starts no worker processes) and closed on exit from the ``with``
+block. While it runs, SIGTERM (``kill``, ``timeout``, a process manager) raises SystemExit(143)
+in the main thread, so the block's exit closes the workers too: the default SIGTERM action
+ended the process at once, left the workers' multiprocessing semaphores behind and the
+resource tracker printed "There appear to be N leaked semaphore objects to clean up at
+shutdown". Worker processes log only CRITICAL messages: a task's exception reaches the
+caller through its future, and a worker that was still registering when the cluster closed
+printed a CommClosedError traceback.
 """
 import logging
 import re
+import signal
+import threading
 
 from flapping_ros.util.errors import FlappingInputError
 from flapping_ros.util.progress import Progress
@@ -21,6 +33,8 @@ from flapping_ros.util.progress import Progress
 LOCAL_SCHEDULER_HTTP = {'dashboard': False, 'dashboard_address': '127.0.0.1:0'}
 #: Seconds to wait for a scheduler given with ``--scheduler`` before giving up.
 CONNECT_TIMEOUT = 3.0
+#: Exit status after SIGTERM (128 + 15, as the shell reports a process ended by it).
+SIGTERM_EXIT = 128 + signal.SIGTERM
 _ADDRESS = re.compile(r'^tcp://(\[[0-9a-fA-F:]+\]|[A-Za-z0-9.\-]+):([0-9]{1,5})$')
 
 
@@ -52,7 +66,8 @@ class Engine:
     progress : bool
         Draw a text progress bar on stderr (default False).
 
-    Use as a context manager; the cluster (if any) is started on entry and closed on exit.
+    Use as a context manager: a given scheduler is connected on entry, a local cluster is
+    started when tasks are first sent (or :attr:`client` is read); both are closed on exit.
     """
 
     def __init__(self, workers=1, scheduler=None, progress=False):
@@ -64,6 +79,7 @@ class Engine:
         self.progress = bool(progress)
         self._client = None
         self._cluster = None
+        self._previous_sigterm = None
 
     @property
     def description(self):
@@ -77,34 +93,60 @@ class Engine:
     def __enter__(self):
         if self.scheduler is not None:
             self._client = _connect(self.scheduler)
-        elif self.workers > 1:
-            from distributed import Client, LocalCluster
-
-            self._cluster = LocalCluster(
-                n_workers=self.workers, threads_per_worker=1, processes=True,
-                host='127.0.0.1', dashboard_address=None, silence_logs=logging.ERROR,
-                scheduler_kwargs=LOCAL_SCHEDULER_HTTP)
-            self._client = Client(self._cluster)
         return self
 
     def __exit__(self, *exc):
         self.close()
 
+    @property
+    def client(self):
+        """The distributed Client (the local cluster is started on first use); None: 1 worker."""
+        if self._client is None and self.scheduler is None and self.workers > 1:
+            self._start_local_cluster()
+        return self._client
+
+    def _start_local_cluster(self):
+        from distributed import Client, LocalCluster
+
+        self._terminate_as_exit()
+        self._cluster = LocalCluster(
+            n_workers=self.workers, threads_per_worker=1, processes=True,
+            host='127.0.0.1', dashboard_address=None, silence_logs=logging.CRITICAL,
+            scheduler_kwargs=LOCAL_SCHEDULER_HTTP)
+        self._client = Client(self._cluster)
+
+    def _terminate_as_exit(self):
+        """SIGTERM -> SystemExit(143) while the cluster runs (main thread, default action only)."""
+        if threading.current_thread() is not threading.main_thread() or \
+                signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
+            return
+
+        def terminate(signum, frame):
+            raise SystemExit(SIGTERM_EXIT)
+
+        self._previous_sigterm = signal.signal(signal.SIGTERM, terminate)
+
     def close(self):
         """Close the client and the local cluster (an external scheduler keeps running)."""
-        if self._client is not None:
-            self._client.close()
-            self._client = None
-        if self._cluster is not None:
-            self._cluster.close()
-            self._cluster = None
+        try:
+            if self._client is not None:
+                self._client.close()
+                self._client = None
+            if self._cluster is not None:
+                self._cluster.close()
+                self._cluster = None
+        finally:
+            previous, self._previous_sigterm = self._previous_sigterm, None
+            if previous is not None:
+                signal.signal(signal.SIGTERM, previous)
 
     def map(self, func, tasks, label='tasks'):
         """``[func(*task) for task in tasks]``, in task order, with an optional progress bar."""
         tasks = list(tasks)
+        client = self.client if len(tasks) > 1 else self._client  # (starts the cluster)
         bar = Progress(len(tasks), label, enabled=self.progress)
         try:
-            if self._client is None:
+            if client is None:
                 results = []
                 for task in tasks:
                     results.append(func(*task))
@@ -112,7 +154,7 @@ class Engine:
                 return results
             from distributed import as_completed
 
-            futures = [self._client.submit(func, *task, pure=False) for task in tasks]
+            futures = [client.submit(func, *task, pure=False) for task in tasks]
             for _ in as_completed(futures):
                 bar.update()
             return [future.result() for future in futures]

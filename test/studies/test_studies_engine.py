@@ -61,8 +61,8 @@ def test_one_and_two_workers_and_an_external_cluster_agree(serial):
     with Engine(workers=1) as one:
         _same(serial, _study(one))
     with Engine(workers=2) as two:
-        info = two._client.scheduler_info()
-        assert two._client.scheduler.address.startswith('tcp://127.0.0.1:')
+        info = two.client.scheduler_info()
+        assert two.client.scheduler.address.startswith('tcp://127.0.0.1:')
         assert len(info['workers']) == 2
         assert all(addr.startswith('tcp://127.0.0.1:') for addr in info['workers'])
         # every listening socket of this process and its workers is on loopback (the
