@@ -27,8 +27,10 @@ from flapping_ros.studies.global_sensitivity import (
 
 
 def timed(func):
-    start = time.perf_counter()
+    """(value, wall time [s]); the CPU time of this process is kept in ``timed.cpu`` [s]."""
+    start, cpu = time.perf_counter(), time.process_time()
     value = func()
+    timed.cpu = time.process_time() - cpu
     return value, time.perf_counter() - start
 
 
@@ -57,12 +59,15 @@ def main():
     for q in outputs:
         slow, t_slow = timed(lambda: ConstantsModel(names, PAPER, outputs=(q,),
                                                     batched=False)(rows)[q])
+        cpu_slow = timed.cpu
         fast, t_fast = timed(lambda: ConstantsModel(names, PAPER, outputs=(q,))(rows)[q])
+        cpu_fast = timed.cpu
         with np.errstate(invalid='ignore'):
             diff = np.nanmax(np.abs(fast / slow - 1.0)) if np.any(np.isfinite(slow)) else 0.0
         print(f'  {q:<10} one by one {t_slow:8.2f} s ({1e3 * t_slow / len(rows):8.1f} ms/row)'
               f'  vectorised {t_fast:7.2f} s ({1e3 * t_fast / len(rows):7.1f} ms/row)'
-              f'  ratio {t_slow / t_fast:6.1f}x  max |rel diff| {diff:.2e}', flush=True)
+              f'  ratio {t_slow / t_fast:6.1f}x (CPU {cpu_slow / max(cpu_fast, 1e-9):6.1f}x)'
+              f'  max |rel diff| {diff:.2e}', flush=True)
 
     runs = args.n * (len(ranges) + 2)
     print(f'Sobol N = {args.n}, D = {len(ranges)} ({runs} runs), outputs {", ".join(outputs)}',
@@ -73,7 +78,8 @@ def main():
         with Engine(workers=workers) as engine:
             results[workers], wall = timed(lambda: sobol_indices(model, ranges, args.n, seed=0,
                                                                  engine=engine))
-        print(f'  {workers} worker(s): {wall:8.1f} s ({1e3 * wall / runs:.1f} ms per run)',
+        cpu = f', CPU of this process {timed.cpu:.1f} s' if workers == 1 else ''
+        print(f'  {workers} worker(s): {wall:8.1f} s ({1e3 * wall / runs:.1f} ms per run{cpu})',
               flush=True)
     first = next(iter(results.values()))
     same = all(r.non_finite == first.non_finite and r.indices.keys() == first.indices.keys()
