@@ -8,7 +8,9 @@ sample is run through the model's fast solvers (read-only use):
   (:func:`flapping_ros.model.return_map.terminal_states_batch`) on a grid of Re_f;
 * tau'(Re_f) of the stationary state (:func:`flapping_ros.model.stability.tau_prime`, Floquet);
 * Re_f* (:func:`flapping_ros.model.stability.critical_re_f`, exact);
-* the lowest fold Re_f (:func:`flapping_ros.studies.bifurcation.find_fold`; nan if there is none).
+* the lowest fold Re_f (as :func:`flapping_ros.studies.bifurcation.find_fold`, computed for a
+  whole chunk of samples at once by :func:`flapping_ros.studies.batched_fold.lowest_folds`;
+  nan if there is none).
 
 Bands are the 2.5, 16, 50, 84 and 97.5 % sample quantiles (median, 68 % and 95 % central
 intervals), taken as order statistics (numpy ``method='inverted_cdf'``) so that St = inf of
@@ -198,10 +200,17 @@ def evaluate_sample(c, mass, amplitude, re_f, fold=True, flight=True):
 
 
 def _evaluate_chunk(rows, names, base, mass, amplitude, re_f, fold, flight):
-    results = []
-    for row in rows:
-        c = base.replace(**{n: float(v) for n, v in zip(names, row)})
-        results.append(evaluate_sample(c, mass, amplitude, re_f, fold, flight))
+    """Every output for the rows of one chunk; the folds of all rows at once (vectorised over
+    the samples: :func:`flapping_ros.studies.batched_fold.lowest_folds`, which agrees with
+    ``find_fold`` to ~1e-9)."""
+    from flapping_ros.studies.batched_fold import lowest_folds
+    from flapping_ros.studies.constants_batch import ConstantsBatch
+
+    batch = ConstantsBatch.from_rows(names, rows, base)
+    results = [evaluate_sample(c, mass, amplitude, re_f, False, flight) for c in batch.samples]
+    if fold and len(batch):
+        for result, value in zip(results, lowest_folds(mass, amplitude, batch).re_f):
+            result['fold_re_f'] = float(value)
     return results
 
 
@@ -291,7 +300,7 @@ def propagate(distribution, mass, amplitude, re_f, samples=1000, seed=0, fold=Tr
     seed : int
         Seed of ``numpy.random.default_rng``; the samples are drawn here, not on workers.
     fold : bool
-        Also find each sample's fold (about 10x the cost of the rest).
+        Also find each sample's fold (vectorised over each chunk's samples).
     engine : Engine or None
         Where the samples are evaluated (default: in this process, no progress bar).
     flight : bool
