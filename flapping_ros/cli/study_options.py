@@ -1,7 +1,19 @@
 """Command-line options shared by the study commands (calibrate, uncertainty, sensitivity)."""
+import argparse
 import os
 
 from flapping_ros.util.errors import FlappingInputError
+
+
+def seed_value(text):
+    """``--seed``: a whole number >= 0 (numpy's generators and SALib refuse negative seeds)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'expected a whole number >= 0, got {text!r}') from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f'expected a whole number >= 0, got {value}')
+    return value
 
 
 def add_engine_arguments(parser, default_workers_text='one per core'):
@@ -13,7 +25,8 @@ def add_engine_arguments(parser, default_workers_text='one per core'):
     group.add_argument('--scheduler', metavar='tcp://HOST:PORT',
                        help='use a running Dask scheduler instead of a local cluster')
     group.add_argument('--no-progress', action='store_true', help='no progress bar')
-    group.add_argument('--seed', type=int, default=0, help='seed of all sampling (default 0)')
+    group.add_argument('--seed', type=seed_value, default=0,
+                       help='seed of all sampling, >= 0 (default 0)')
 
 
 def engine_from_args(args, default_workers=None):

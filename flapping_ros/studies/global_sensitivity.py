@@ -163,7 +163,8 @@ def sobol_indices(model, bounds, n=512, seed=0, engine=None, outputs=None, chunk
     n : int
         SALib base sample size N (a power of 2); N (D + 2) model evaluations.
     seed : int
-        Seed of the scrambled Sobol' sequence and of the confidence-interval bootstrap.
+        Seed (>= 0) of the scrambled Sobol' sequence; ``seed + 1`` seeds the confidence-interval
+        bootstrap (SALib ignores a seed of 0).
     engine : Engine or None
         Where the model runs (default: in this process).
     outputs : sequence of str or None
@@ -177,6 +178,8 @@ def sobol_indices(model, bounds, n=512, seed=0, engine=None, outputs=None, chunk
     from SALib.sample import sobol as sobol_sample
 
     n = int(n)
+    if int(seed) < 0:
+        raise FlappingInputError(f'the Sobol seed must be >= 0, got {seed}')
     if n < 2 or n & (n - 1):
         raise FlappingInputError(f'Sobol sample size N must be a power of 2 >= 2, got {n}')
     names = tuple(bounds)
@@ -196,7 +199,9 @@ def sobol_indices(model, bounds, n=512, seed=0, engine=None, outputs=None, chunk
         non_finite[k] = bad
         if bad:
             continue
-        result = sobol_analyze.analyze(problem, y[k], calc_second_order=False, seed=seed,
+        # SALib seeds its bootstrap only for a truthy seed ("if seed:"): seed 0 (the default)
+        # left the confidence intervals unseeded, different on every run. Shift by one.
+        result = sobol_analyze.analyze(problem, y[k], calc_second_order=False, seed=seed + 1,
                                        print_to_console=False)
         indices[k] = {key: np.asarray(result[key], dtype=float).tolist()
                       for key in ('S1', 'S1_conf', 'ST', 'ST_conf')}

@@ -231,3 +231,9 @@ def test_flight_too_few_rows_or_unknown_constant(tmp_path, capsys, free, match):
     code, _, err = run_cli(capsys, 'calibrate', 'flight', str(data), '--free', free, '--out',
                            str(tmp_path / 'o'), '--no-progress')
     assert code == 2 and len(err.strip().splitlines()) == 1 and match in err, err
+
+
+def test_negative_seed_is_one_line(tmp_path, capsys):
+    code, _, err = run_cli(capsys, 'sensitivity', '--global', '--seed', '-1', '--out',
+                           str(tmp_path))
+    assert code == 2 and len(err.strip().splitlines()) == 1 and '--seed' in err, err

@@ -59,3 +59,12 @@ def test_non_finite_outputs_are_reported_not_analysed():
     result = sobol_indices(model, bounds, n=16, seed=0)
     assert 're_f_star' not in result.indices and result.non_finite['re_f_star'] > 0
     assert 'not finite' in result.notes()[0]
+
+
+def test_seed_zero_also_fixes_the_confidence_intervals():
+    """SALib seeds its bootstrap only for a truthy seed; the default --seed is 0."""
+    bounds = {f'x{i}': (-np.pi, np.pi) for i in (1, 2, 3)}
+    a, b = (sobol_indices(ishigami, bounds, n=64, seed=0, chunk=64) for _ in range(2))
+    assert a.indices == b.indices
+    assert sobol_indices(ishigami, bounds, n=64, seed=1, chunk=64).indices['y']['S1_conf'] != \
+        a.indices['y']['S1_conf']
