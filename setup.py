@@ -17,7 +17,8 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.xml')),
+        ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.xml')
+         + glob('config/*.json')),
         ('share/' + package_name + '/launch', glob('launch/*.launch.py')
          + glob('launch/*.launch.xml')),
     ],
@@ -36,6 +37,7 @@ setup(
             'record = flapping_ros.ros.record_node:main',
             'replay = flapping_ros.ros.replay_node:main',
             'analyze = flapping_ros.cli.analyze:main',
+            'foxglove = flapping_ros.ros.foxglove_bridge:main',
         ],
     },
 )

@@ -20,6 +20,8 @@ COMMANDS = {
     'sim': ('flapping_ros.ros.sim_node', 'node', 'run the live simulated rig (ROS 2 node)'),
     'record': ('flapping_ros.ros.record_node', 'node', 'record the rig to an MCAP bag'),
     'replay': ('flapping_ros.ros.replay_node', 'node', 'republish an MCAP bag with its timing'),
+    'foxglove': ('flapping_ros.ros.foxglove_bridge', 'node',
+                 'serve the live rig to Foxglove / Lichtblick (ws://127.0.0.1:8765)'),
     'analyze': ('flapping_ros.cli.analyze', 'argparse',
                 'St and tau\' per constant-parameter segment of a recording'),
     'bag': ('flapping_ros.cli.bag', 'argparse',

@@ -1,0 +1,378 @@
+"""``foxglove``: the live rig in Foxglove / Lichtblick over WebSocket (``ros2 run flapping_ros
+foxglove``, ``flapping-ros foxglove``).
+
+A thin ROS adapter around :class:`flapping_ros.live_view.server.ViewServer`: it subscribes to
+the rig's topics (:data:`flapping_ros.live_view.channels.BRIDGED_TOPICS`, resolved in this
+node's namespace: ``--ros-args -r __ns:=/rig2`` bridges ``/rig2/odom`` ...) and passes each
+message on as the CDR bytes DDS delivered, with its ``ros2msg`` schema. The rig's parameters
+are the app's parameters (read and set through the rig's parameter services; a refusal's
+reason comes back as an error status and the value stays); the rig's ``reset`` and ``pause``
+services are offered as Foxglove services; a ``strouhal`` channel carries the running St and
+the model's St (:mod:`flapping_ros.live_view.strouhal_channel`).
+
+Binds 127.0.0.1:8765 by default: loopback only (``--host 0.0.0.0`` to serve the network).
+Streams are taken best effort with a short history, so a slow viewer never slows the rig down.
+"""
+import argparse
+import os
+import sys
+import threading
+import time
+
+from flapping_ros.live_view.channels import (
+    BRIDGED_TOPICS,
+    resolve,
+    ros_channel_schema,
+    split_service_definition,
+)
+from flapping_ros.live_view.server import DEFAULT_HOST, DEFAULT_PORT, ViewServer, ViewService
+from flapping_ros.ros.runtime import describe_exception, init_context, own_arguments
+from flapping_ros.util.command_line import OneLineArgumentParser, report_error
+from flapping_ros.util.errors import FlappingInputError
+
+NODE_NAME = 'foxglove_bridge'
+SIM_NODE = 'flapping_sim'
+#: How long a parameter or service call to the rig may take before the app is told [s].
+CALL_TIMEOUT = 3.0
+#: rcl_interfaces/ParameterType ids -> kind names of live_view.parameter_values.
+KINDS = ('not_set', 'bool', 'integer', 'double', 'string', 'byte_array', 'bool_array',
+         'integer_array', 'double_array', 'string_array')
+_FIELDS = (None, 'bool_value', 'integer_value', 'double_value', 'string_value',
+           'byte_array_value', 'bool_array_value', 'integer_array_value',
+           'double_array_value', 'string_array_value')
+
+
+def ros_value(kind, value):
+    """An rcl_interfaces ParameterValue of ``kind`` holding ``value``."""
+    from rcl_interfaces.msg import ParameterValue
+
+    type_id = KINDS.index(kind)
+    message = ParameterValue(type=type_id)
+    if _FIELDS[type_id]:
+        if kind == 'byte_array':
+            value = [bytes([b]) for b in value]
+        setattr(message, _FIELDS[type_id], value)
+    return message
+
+
+def python_value(message):
+    """``(kind, value)`` of an rcl_interfaces ParameterValue."""
+    from rclpy.parameter import parameter_value_to_python
+
+    kind = KINDS[message.type] if 0 <= message.type < len(KINDS) else 'not_set'
+    if kind == 'not_set':
+        return kind, None
+    value = parameter_value_to_python(message)
+    if kind == 'byte_array':
+        value = b''.join(value)
+    elif kind.endswith('_array'):
+        value = list(value)
+    return kind, value
+
+
+def _call(client, request, what):
+    """Call a service from a non-executor thread and wait (bounded) for the answer."""
+    if not client.wait_for_service(timeout_sec=CALL_TIMEOUT):
+        raise RuntimeError(f'{what}: {client.srv_name} does not answer; is the rig running '
+                           'in this namespace?')
+    done = threading.Event()
+    future = client.call_async(request)
+    future.add_done_callback(lambda _: done.set())
+    if not done.wait(CALL_TIMEOUT):
+        future.cancel()
+        raise RuntimeError(f'{what}: no answer from {client.srv_name} within {CALL_TIMEOUT:g} s')
+    if future.exception() is not None:
+        raise RuntimeError(f'{what}: {describe_exception(future.exception(), where=False)}')
+    return future.result()
+
+
+class RigParameters:
+    """The rig's parameters for the app (:class:`~flapping_ros.live_view.server.
+    ParameterBackend`), through the rig's own parameter services."""
+
+    def __init__(self, node, sim_name):
+        from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
+
+        self.sim_name = sim_name
+        self._list = node.create_client(ListParameters, f'{sim_name}/list_parameters')
+        self._get = node.create_client(GetParameters, f'{sim_name}/get_parameters')
+        self._set = node.create_client(SetParameters, f'{sim_name}/set_parameters')
+        self._names = None
+
+    def names(self):
+        from rcl_interfaces.srv import ListParameters
+        if self._names is None:
+            result = _call(self._list, ListParameters.Request(), 'list parameters')
+            self._names = sorted(result.result.names)
+        return self._names
+
+    def get(self, names):
+        from rcl_interfaces.srv import GetParameters
+
+        from flapping_ros.live_view.parameter_values import to_foxglove
+        names = list(names) or self.names()
+        result = _call(self._get, GetParameters.Request(names=names), 'get parameters')
+        return [to_foxglove(name, *python_value(value))
+                for name, value in zip(names, result.values)]
+
+    def set(self, parameters):
+        from rcl_interfaces.msg import Parameter
+        from rcl_interfaces.srv import SetParameters
+
+        from flapping_ros.live_view.parameter_values import from_foxglove
+        refusals, messages = [], []
+        for parameter in parameters:
+            try:
+                kind, value = from_foxglove(parameter)
+            except ValueError as error:
+                refusals.append(f'set {error} (refused by the bridge, not sent to the rig)')
+                continue
+            messages.append(Parameter(name=parameter.name, value=ros_value(kind, value)))
+        if messages:
+            result = _call(self._set, SetParameters.Request(parameters=messages),
+                           'set parameters')
+            for message, outcome in zip(messages, result.results):
+                if not outcome.successful:
+                    refusals.append(f'set {message.name} refused by {self.sim_name}: '
+                                    f'{outcome.reason}')
+        return self.get([p.name for p in parameters]), refusals
+
+
+def rig_services(node, sim_name):
+    """``reset`` (std_srvs/Trigger) and ``pause`` (std_srvs/SetBool) of the rig, for the app."""
+    from ament_index_python.packages import get_package_share_directory
+    from rclpy.serialization import deserialize_message, serialize_message
+    from std_srvs.srv import SetBool, Trigger
+
+    offered = []
+    for short, service_type, type_name in (('reset', Trigger, 'std_srvs/srv/Trigger'),
+                                           ('pause', SetBool, 'std_srvs/srv/SetBool')):
+        path = os.path.join(get_package_share_directory('std_srvs'), 'srv',
+                            type_name.rsplit('/', 1)[1] + '.srv')
+        with open(path, encoding='utf-8') as stream:
+            request_text, response_text = split_service_definition(stream.read())
+        client = node.create_client(service_type, f'{sim_name}/{short}')
+
+        def handler(payload, client=client, service_type=service_type, short=short):
+            request = deserialize_message(payload, service_type.Request)
+            return serialize_message(_call(client, request, short))
+
+        offered.append(ViewService(f'{sim_name}/{short}', type_name, request_text,
+                                   response_text, handler))
+    return offered
+
+
+class FoxgloveBridge:
+    """The bridge's ROS side: subscriptions feeding a :class:`ViewServer`."""
+
+    def __init__(self, node, host, port, sim_node=SIM_NODE):
+        import importlib
+
+        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+        self.node = node
+        namespace = node.get_namespace()
+        self.sim_name = resolve(namespace, sim_node)
+        self.parameters = RigParameters(node, self.sim_name)
+        self.server = ViewServer(f'flapping_ros {self.sim_name}', host, port,
+                                 parameters=self.parameters,
+                                 services=rig_services(node, self.sim_name))
+        self.counts = {}
+        qos = {
+            'stream': QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                                 reliability=ReliabilityPolicy.BEST_EFFORT),
+            'latched': QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                                  reliability=ReliabilityPolicy.RELIABLE,
+                                  durability=DurabilityPolicy.TRANSIENT_LOCAL),
+            'other': QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                                reliability=ReliabilityPolicy.RELIABLE),
+        }
+        self._strouhal = _StrouhalFeed(self.server, namespace, self.sim_name,
+                                       node.get_logger())
+        for topic in BRIDGED_TOPICS:
+            name = resolve(namespace, topic.name)
+            package, _, short = topic.type.split('/')
+            try:
+                message_class = getattr(importlib.import_module(f'{package}.msg'), short)
+                schema = ros_channel_schema(name, topic.type)
+            except (ImportError, AttributeError, FlappingInputError) as error:
+                node.get_logger().info(f'{name} not bridged: {topic.type} is not installed '
+                                       f'({error})')
+                continue
+            channel = self.server.ros_channel(schema)
+            if topic.latched:
+                self.server.latch(channel)
+            kind = 'stream' if topic.stream else 'latched' if topic.latched else 'other'
+            extra = {'/diagnostics': self._strouhal.on_diagnostics,
+                     'rig/parameters': self._on_parameters}.get(topic.name)
+            node.create_subscription(message_class, name, self._forward(name, channel, extra),
+                                     qos[kind], raw=True)
+            self.counts[name] = 0
+
+    def _forward(self, name, channel, extra=None):
+        base, counts, log = channel.base, self.counts, self.server.log
+        if extra is not None:
+            def callback(data):
+                counts[name] += 1
+                log(channel, data)
+                extra(data)
+            return callback
+
+        def stream(data):
+            counts[name] += 1
+            if base.has_sinks():
+                base.log(data)
+        return stream
+
+    def _on_parameters(self, data):
+        from rcl_interfaces.msg import ParameterEvent
+        from rclpy.serialization import deserialize_message
+
+        from flapping_ros.live_view.parameter_values import to_foxglove
+        event = deserialize_message(data, ParameterEvent)
+        if event.node != self.sim_name:
+            return
+        values = {p.name: python_value(p.value) for p in event.new_parameters
+                  + event.changed_parameters}
+        self.server.publish_parameters([to_foxglove(n, *kv) for n, kv in values.items()])
+        self._strouhal.on_parameters({n: v for n, (_, v) in values.items()})
+
+    def close(self):
+        self._strouhal.close()
+        self.server.stop()
+
+
+class _StrouhalFeed:
+    """The ``strouhal`` channel: the running St of each diagnostics of this rig, next to the
+    model's St (computed off the executor thread whenever the rig's parameters change)."""
+
+    def __init__(self, server, namespace, sim_name, logger):
+        from flapping_ros.live_view import strouhal_channel as sc
+
+        self._sc = sc
+        self._channel = server.json_channel(resolve(namespace, sc.TOPIC), sc.SCHEMA_NAME,
+                                            sc.SCHEMA_BYTES)
+        self._sim_name, self._logger = sim_name, logger
+        self._model = (None, 'unknown')
+        self._inputs = {}
+        self._wake = threading.Condition()
+        self._pending = None
+        self._closed = False
+        self._thread = threading.Thread(target=self._work, name='model_strouhal', daemon=True)
+        self._thread.start()
+
+    def on_parameters(self, values):
+        merged = {**self._inputs, **values}
+        if merged != self._inputs:
+            self._inputs = merged
+            with self._wake:
+                self._pending = dict(merged)
+                self._wake.notify()
+
+    def _work(self):
+        while True:
+            with self._wake:
+                while self._pending is None and not self._closed:
+                    self._wake.wait()
+                if self._closed:
+                    return
+                values, self._pending = self._pending, None
+            model = self._sc.model_strouhal(values)
+            if model != self._model:
+                self._model = model
+                self._logger.info(f"model St for {self._sim_name}'s parameters: "
+                                  + (f'{model[0]:.6g}' if model[0] is not None else model[1]))
+
+    def on_diagnostics(self, data):
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.serialization import deserialize_message
+
+        if not self._channel.base.has_sinks():
+            return
+        array = deserialize_message(data, DiagnosticArray)
+        statuses = [(s.hardware_id, {kv.key: kv.value for kv in s.values})
+                    for s in array.status]
+        if not any(hardware_id == self._sim_name for hardware_id, _ in statuses):
+            return
+        running = self._sc.running_strouhal(statuses, self._sim_name)
+        stamp = array.header.stamp.sec * 1_000_000_000 + array.header.stamp.nanosec
+        model, state = self._model
+        self._channel.log(self._sc.message(stamp, running, model, state))
+
+    def close(self):
+        with self._wake:
+            self._closed = True
+            self._wake.notify()
+        self._thread.join(timeout=2.0)
+
+
+def build_parser(prog='foxglove'):
+    parser = OneLineArgumentParser(
+        prog=prog, description=__doc__.strip().splitlines()[0].rstrip(' ('),
+        epilog='ROS arguments go after --ros-args (e.g. -r __ns:=/rig2 for a namespaced rig).')
+    parser.add_argument('--host', default=DEFAULT_HOST,
+                        help=f'address to listen on (default {DEFAULT_HOST}: this machine only)')
+    parser.add_argument('--port', type=int, default=DEFAULT_PORT,
+                        help=f'TCP port (default {DEFAULT_PORT}; 0: any free port)')
+    parser.add_argument('--sim-node', default=SIM_NODE,
+                        help=f"the rig node's name in this namespace (default {SIM_NODE})")
+    parser.add_argument('--duration', type=float, default=0.0, help=argparse.SUPPRESS)
+    return parser
+
+
+def main(argv=None):
+    """Entry point of ``ros2 run flapping_ros foxglove`` and ``flapping-ros foxglove``."""
+    from flapping_ros.ros.runtime import stop_on_signals
+    stop = threading.Event()
+    with stop_on_signals(stop.set):
+        return _main(argv, stop)
+
+
+def _main(argv, stop):
+    if argv is None:
+        prog, argv = os.path.basename(sys.argv[0]) or 'foxglove', sys.argv[1:]
+    else:
+        prog, argv = 'flapping-ros foxglove', list(argv)
+    try:
+        args = build_parser(prog).parse_args(own_arguments(prog, argv))
+        if not 0 <= args.port <= 65535:
+            raise FlappingInputError(f'--port must be in 0..65535, got {args.port}')
+        context = init_context(prog, argv)
+    except FlappingInputError as error:
+        report_error(prog, error)
+        return 2
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    node = bridge = None
+    try:
+        node = rclpy.create_node(NODE_NAME, context=context)
+        try:
+            bridge = FoxgloveBridge(node, args.host, args.port, args.sim_node)
+        except FlappingInputError as error:
+            report_error(prog, error)
+            return 2
+        node.get_logger().info(
+            f'serving {bridge.sim_name} on {bridge.server.url} (Foxglove / Lichtblick: open '
+            f'connection, Foxglove WebSocket, {bridge.server.url}); topics: '
+            + ', '.join(bridge.counts))
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        started = time.monotonic()
+        while not stop.is_set() and context.ok():
+            executor.spin_once(timeout_sec=0.1)
+            if args.duration and time.monotonic() - started >= args.duration:
+                break
+        node.get_logger().info('stopped; messages taken: ' + ', '.join(
+            f'{name} {count}' for name, count in bridge.counts.items()))
+        return 0
+    finally:
+        if bridge is not None:
+            bridge.close()
+        if node is not None:
+            node.destroy_node()
+        context.try_shutdown()
+
+
+if __name__ == '__main__':
+    sys.exit(main())
