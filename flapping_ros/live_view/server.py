@@ -134,17 +134,18 @@ class ViewServer:
         transient-local topic such as ``rig/parameters``: its state holds until it changes)."""
         self._latched[channel.id()] = [channel, None]
 
-    def log(self, channel, data):
-        """Send ``data`` on ``channel`` (kept for new subscribers if the channel is latched)."""
+    def log(self, channel, data, log_time=None):
+        """Send ``data`` on ``channel`` (kept for new subscribers if the channel is latched);
+        ``log_time`` [ns]: the message's time (default: now)."""
         latched = self._latched.get(channel.id())
         if latched is not None:
-            latched[1] = data
-        channel.base.log(data)
+            latched[1] = (data, log_time)
+        channel.base.log(data, log_time)
 
     def resend_latched(self, channel_id):
         latched = self._latched.get(channel_id)
         if latched is not None and latched[1] is not None:
-            latched[0].base.log(latched[1])
+            latched[0].base.log(*latched[1])
 
     @property
     def port(self):
@@ -178,6 +179,9 @@ class ViewServer:
 
     def broadcast_time(self, stamp_ns):
         self.server.broadcast_time(int(stamp_ns))
+
+    def broadcast_playback_state(self, state):
+        self.server.broadcast_playback_state(state)
 
     def stop(self):
         self.server.stop()

@@ -8,6 +8,10 @@ the bag's time instead (as ``ros2 bag play --clock`` does) for bags without it.
 Works on bags whose recorder was killed (everything before the torn tail is replayed) and on
 damaged bags: each damaged range is named in one line and skipped; a bag with nothing readable
 is refused (exit 2).
+
+``--foxglove`` serves the bag to Foxglove / Lichtblick over WebSocket instead (``--host``,
+``--port``, default 127.0.0.1:8765), with the app's playback controls, and no DDS at all
+(:mod:`flapping_ros.live_view.bag_playback`).
 """
 import sys
 import time
@@ -37,7 +41,45 @@ def build_parser(prog='replay'):
     parser.add_argument('--wait-for-subscribers', type=int, default=0, metavar='N',
                         help='before starting, wait until every replayed topic has N '
                         'subscribers')
+    parser.add_argument('--foxglove', action='store_true',
+                        help='serve the bag to Foxglove / Lichtblick (WebSocket, with playback '
+                        'controls) instead of publishing it over DDS')
+    parser.add_argument('--host', default='127.0.0.1',
+                        help='with --foxglove: address to listen on (default 127.0.0.1)')
+    parser.add_argument('--port', type=int, default=8765,
+                        help='with --foxglove: TCP port (default 8765; 0: any free port)')
     return parser
+
+
+def _serve_foxglove(prog, args, bag, topics, stop):
+    """``--foxglove``: the bag over WebSocket until a signal (no ROS context)."""
+    from flapping_ros.live_view.bag_playback import BagPlayback
+    from flapping_ros.util.command_line import report_error
+
+    if args.clock is not None or args.wait_for_subscribers:
+        report_error(prog, '--clock and --wait-for-subscribers are for DDS replay, not with '
+                     '--foxglove (the bag\'s /clock is served like any topic)')
+        return 2
+    try:
+        if not 0 <= args.port <= 65535:
+            raise FlappingInputError(f'--port must be in 0..65535, got {args.port}')
+        playback = BagPlayback(bag, topics, args.host, args.port, args.rate, args.loop)
+    except FlappingInputError as error:
+        report_error(prog, error)
+        return 2
+    stop.attach(playback)
+    try:
+        count = sum(bag.topics[t].message_count for t in topics)
+        print(f'{prog}: serving {bag.mcap_path} on {playback.server.url} ({count} messages on '
+              f'{len(topics)} topics; Foxglove / Lichtblick: open connection, Foxglove '
+              'WebSocket); Ctrl-C to stop', flush=True)
+        total = playback.run()
+        print(f'{prog}: sent {total} messages (stopped)', flush=True)
+        for name, sent in playback.counts.items():
+            print(f'  {name}: {sent}', flush=True)
+    finally:
+        playback.close()
+    return 0
 
 
 def _check(args, bag):
@@ -170,6 +212,8 @@ def _main(argv, stop):
     except FlappingInputError as error:
         report_error(prog, error)
         return 2
+    if args.foxglove:
+        return _serve_foxglove(prog, args, bag, topics, stop)
     try:
         context = init_context(prog, argv)
     except FlappingInputError as error:

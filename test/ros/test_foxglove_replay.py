@@ -1,0 +1,84 @@
+"""``flapping-ros replay --foxglove``: a bag served over WebSocket, with playback controls.
+
+The bag is written in this process by the in-process rig (test/inprocess_rig.py); what the
+WebSocket client receives is compared with the bag as the ``mcap`` library (an independent
+reader) reads it: the very CDR bytes at their recorded log times.
+"""
+import os
+import struct
+
+from conftest import ManagedProcess, venv_bin
+from foxglove_client import FoxgloveClient
+from inprocess_rig import InProcessRig, open_bag, values
+from mcap.reader import make_reader
+
+
+def _bag(tmp_path):
+    path = tmp_path / 'bag'
+    writer = open_bag(path)
+    rig = InProcessRig(writer, values(publish_rate_hz=50.0, diagnostics_rate_hz=2.0),
+                       real_time_factor=1.0)
+    rig.advance(2.0)
+    rig.stop()
+    writer.close()
+    return path
+
+
+def _recorded(path, topic):
+    (mcap,) = [p for p in os.listdir(path) if p.endswith('.mcap')]
+    with open(path / mcap, 'rb') as stream:
+        return [(m.log_time, bytes(m.data)) for _, c, m in make_reader(stream).iter_messages()
+                if c.topic == topic]
+
+
+def _log_time_range(path):
+    (mcap,) = [p for p in os.listdir(path) if p.endswith('.mcap')]
+    with open(path / mcap, 'rb') as stream:
+        times = [m.log_time for _, _, m in make_reader(stream).iter_messages()]
+    return min(times), max(times)
+
+
+def _playback_request(command, speed, seek=None, request_id='r'):
+    """Client opcode 0x03: command (0 play, 1 pause), float32 speed, had_seek, uint64 seek
+    time [ns], uint32 length + request id."""
+    rid = request_id.encode()
+    return (struct.pack('<BBfBQI', 0x03, command, speed, seek is not None, seek or 0, len(rid))
+            + rid)
+
+
+def test_replay_serves_the_bags_messages_with_playback_controls(tmp_path):
+    path = _bag(tmp_path)
+    recorded = _recorded(path, '/odom')
+    assert len(recorded) >= 90
+    env = dict(os.environ, PYTHONUNBUFFERED='1')
+    replay = ManagedProcess([venv_bin('flapping-ros'), 'replay', str(path), '--foxglove',
+                             '--port', '0', '--rate', '4'], env)
+    try:
+        url = replay.wait_for(r'serving .* on (ws://127\.0\.0\.1:\d+)', timeout=30).group(1)
+        client = FoxgloveClient(url)
+        client.wait_for_channels(['/odom', '/rig/parameters', '/diagnostics'], timeout=20)
+        assert 'playbackControl' in client.server_info['capabilities']
+        start = client.server_info['dataStartTime']
+        assert start['sec'] * 1_000_000_000 + start['nsec'] == _log_time_range(path)[0]
+        # Pause, then seek back to the start and play to the end: every /odom message of
+        # the bag arrives, the same bytes at the same log time, in order.
+        client.ws.send(_playback_request(1, 4.0, request_id='pause'))
+        client.ws.send(_playback_request(0, 8.0, seek=recorded[0][0], request_id='seek'))
+        client.subscribe(['/odom'])
+        got = []
+        while len(got) < len(recorded):
+            item = client.wait_for(lambda i: i[0] == 'binary' and i[1] == 0x01, 30,
+                                   f'/odom message {len(got) + 1} of {len(recorded)}')
+            log_time, data = item[2][1], item[2][2]
+            if not got and log_time != recorded[0][0]:
+                continue         # sent before the seek took effect
+            got.append((log_time, data))
+        assert got == recorded
+        # At the end the server reports the playback state "ended" (opcode 0x05, status 3).
+        state = client.wait_for(lambda i: i[0] == 'binary' and i[1] == 0x05 and i[2][0] == 3,
+                                30, 'playback state ended')
+        assert struct.unpack_from('<Q', state[2], 1)[0] == _log_time_range(path)[1]
+        client.close()
+        assert replay.proc.poll() is None
+    finally:
+        replay.kill()
