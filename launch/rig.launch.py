@@ -10,6 +10,8 @@ Arguments (``ros2 launch flapping_ros rig.launch.py -s`` lists them):
   (the default) the file's value holds.
 * ``record``: ``true`` also starts ``record`` in the same namespace; ``bag`` is its output
   directory (empty: ``record``'s own default, ``flapping_YYYY_MM_DD-HH_MM_SS``).
+* ``foxglove``: ``true`` also starts the Foxglove bridge (``foxglove``) in the same namespace,
+  serving ws://127.0.0.1:``foxglove_port`` (default 8765; loopback only) to Foxglove / Lichtblick.
 * ``use_sim_time``: passed to every node started (default ``false``). Neither node needs it:
   the rig stamps everything with the simulation time it computes, the recorder logs wall time.
   ``true`` makes rclpy subscribe each node to the 1 kHz ``/clock`` (measured: the rig then uses
@@ -17,7 +19,7 @@ Arguments (``ros2 launch flapping_ros rig.launch.py -s`` lists them):
 
 The nodes are built by an OpaqueFunction because an override left empty must not be passed
 at all (an empty ``re_f`` would be refused by the rig); the recorder is conditional on
-``record`` (IfCondition).
+``record`` (IfCondition), the bridge on ``foxglove``.
 """
 import os
 
@@ -50,13 +52,17 @@ def _arguments():
         DeclareLaunchArgument('bag', default_value='',
                               description="recorder output directory (empty: record's default "
                               'flapping_YYYY_MM_DD-HH_MM_SS)'),
+        DeclareLaunchArgument('foxglove', default_value='false', choices=['true', 'false'],
+                              description='also start the Foxglove bridge in the same namespace'),
+        DeclareLaunchArgument('foxglove_port', default_value='8765',
+                              description="the bridge's TCP port on 127.0.0.1"),
         DeclareLaunchArgument('use_sim_time', default_value='false', choices=['true', 'false'],
                               description='use_sim_time of every node started'),
     ]
 
 
 def _nodes(context):
-    """The rig and the (conditional) recorder, with only the overrides that were given."""
+    """The rig, the (conditional) recorder and bridge, with only the overrides given."""
     value = lambda name: LaunchConfiguration(name).perform(context)   # noqa: E731
     namespace = value('namespace')
     use_sim_time = value('use_sim_time') == 'true'
@@ -77,7 +83,13 @@ def _nodes(context):
                     arguments=['-o', bag] if bag else [],
                     parameters=[{'use_sim_time': use_sim_time}],
                     condition=IfCondition(LaunchConfiguration('record')))
-    return [sim, recorder]
+    port = value('foxglove_port').strip()
+    if not (port.isdigit() and 0 <= int(port) <= 65535):
+        raise RuntimeError(f'launch argument foxglove_port:={port!r} is not a port (0..65535)')
+    bridge = Node(package=PACKAGE, executable='foxglove', namespace=namespace, output='screen',
+                  arguments=['--port', port], parameters=[{'use_sim_time': use_sim_time}],
+                  condition=IfCondition(LaunchConfiguration('foxglove')))
+    return [sim, recorder, bridge]
 
 
 def generate_launch_description():

@@ -24,8 +24,9 @@ class BridgedTopic:
     latched: bool = False
 
 
-#: The rig's topics the bridge carries (sim_node.py; markers: the "viz" rig topic, bridged when
-#: a publisher exists; /diagnostics is absolute, statuses told apart by hardware_id).
+#: The rig's topics the bridge carries (sim_node.py; /diagnostics is absolute, statuses told
+#: apart by hardware_id). A topic whose message type is not installed (tf2_msgs is not on PyPI)
+#: is left out with one log line.
 BRIDGED_TOPICS = (
     BridgedTopic('odom', 'nav_msgs/msg/Odometry', stream=True),
     BridgedTopic('wrench/lift', 'geometry_msgs/msg/WrenchStamped', stream=True),
@@ -34,6 +35,7 @@ BRIDGED_TOPICS = (
     BridgedTopic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray'),
     BridgedTopic('rig/parameters', 'rcl_interfaces/msg/ParameterEvent', latched=True),
     BridgedTopic('/clock', 'rosgraph_msgs/msg/Clock', stream=True),
+    BridgedTopic('/tf', 'tf2_msgs/msg/TFMessage', stream=True),
 )
 
 

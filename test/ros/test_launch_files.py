@@ -15,7 +15,7 @@ from conftest import REPO
 LAUNCH_PY = os.path.join(REPO, 'launch', 'rig.launch.py')
 LAUNCH_XML = os.path.join(REPO, 'launch', 'rig.launch.xml')
 ARGUMENTS = {'namespace', 'params_file', 're_f', 'amplitude', 'mass', 'record', 'bag',
-             'use_sim_time'}
+             'foxglove', 'foxglove_port', 'use_sim_time'}
 NO_LAUNCH = ('launch / launch_ros (ROS 2 Jazzy) are not importable here: they are not on PyPI; '
              'this runs on a ROS install or a venv with upstream launch')
 
@@ -33,6 +33,7 @@ def test_xml_declares_the_same_arguments_and_includes_the_python_file():
     assert set(declared) == ARGUMENTS
     assert declared['params_file'] == '$(find-pkg-share flapping_ros)/config/sim.yaml'
     assert (declared['record'], declared['use_sim_time']) == ('false', 'false')
+    assert (declared['foxglove'], declared['foxglove_port']) == ('false', '8765')
     assert len(include) == 1
     assert include[0].get('file') == '$(find-pkg-share flapping_ros)/launch/rig.launch.py'
     assert {a.get('name'): a.get('value') for a in include[0].findall('arg')} == {
@@ -80,27 +81,37 @@ def test_python_file_declares_exactly_the_arguments(request, monkeypatch):
     description = _description(request, monkeypatch)
     assert {a.name for a in description.get_launch_arguments()} == ARGUMENTS
     context, nodes = _nodes(description)
-    sim, recorder = nodes
+    sim, recorder, bridge = nodes
     assert (sim.node_package, sim.node_executable) == ('flapping_ros', 'sim')
     assert (recorder.node_package, recorder.node_executable) == ('flapping_ros', 'record')
+    assert (bridge.node_package, bridge.node_executable) == ('flapping_ros', 'foxglove')
     # Defaults: the installed config/sim.yaml, no overrides, use_sim_time false, no recorder.
     files, values = _parameters(context, sim)
     assert str(files) == str(request.getfixturevalue('colcon_install') / 'share'
                              / 'flapping_ros' / 'config' / 'sim.yaml')
     assert values == {'use_sim_time': False}
     assert recorder.condition.evaluate(context) is False
+    assert bridge.condition.evaluate(context) is False
+    assert bridge._Node__arguments == ['--port', '8765']
 
 
 def test_python_file_passes_overrides_namespace_and_the_recorder(request, monkeypatch):
     description = _description(request, monkeypatch)
-    context, (sim, recorder) = _nodes(description, namespace='rig2', re_f='1e4', mass='2',
-                                      record='true', bag='/tmp/x_bag', use_sim_time='true')
+    context, (sim, recorder, bridge) = _nodes(
+        description, namespace='rig2', re_f='1e4', mass='2', record='true', bag='/tmp/x_bag',
+        use_sim_time='true', foxglove='true', foxglove_port='9001')
     assert _parameters(context, sim)[1] == {'re_f': 1e4, 'mass': 2.0, 'use_sim_time': True}
     assert sim._Node__node_namespace == recorder._Node__node_namespace == 'rig2'
+    assert bridge._Node__node_namespace == 'rig2'
+    assert bridge.condition.evaluate(context) is True
+    assert bridge._Node__arguments == ['--port', '9001']
+    assert list(_parameters(context, bridge)) == [{'use_sim_time': True}]
     assert recorder.condition.evaluate(context) is True
     assert recorder._Node__arguments == ['-o', '/tmp/x_bag']
     assert list(_parameters(context, recorder)) == [{'use_sim_time': True}]
-    _, (_, default_bag) = _nodes(description, record='true')
+    _, (_, default_bag, _) = _nodes(description, record='true')
     assert default_bag._Node__arguments == []          # record's own timestamped name
     with pytest.raises(RuntimeError, match='re_f'):
         _nodes(description, re_f='fast')
+    with pytest.raises(RuntimeError, match='foxglove_port'):
+        _nodes(description, foxglove_port='http')
