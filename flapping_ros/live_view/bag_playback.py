@@ -9,17 +9,24 @@ bag's time range and the ``playbackControl`` capability; the app's play, pause, 
 requests arrive in :meth:`BagPlayback.on_request` and are answered with the playback state
 (status playing / paused / ended, current time, speed, whether it seeked). Seek restarts the
 bag's reading at the start and skips to the requested time (the reader has no time index), so
-a seek costs a read of the bag up to that point. At the end the state is ``ended`` and the
+a seek costs a read of the bag up to that point. Each rig's ``strouhal`` channel (running St
+and the model's St, as the live bridge sends it) is rebuilt from the bag's ``rig/parameters``
+and diagnostics. At the end the state is ``ended`` and the
 server keeps serving (seek or play starts again), or with ``loop`` it starts again at once.
 """
 import math
+import struct
 import threading
 import time
 
 from foxglove.websocket import PlaybackCommand, PlaybackState, PlaybackStatus
 
+from flapping_ros.bag.cdr import compile_decoder
 from flapping_ros.live_view.channels import ros_channel_schema
+from flapping_ros.live_view.parameter_values import decoded_value
 from flapping_ros.live_view.server import ViewServer
+from flapping_ros.live_view.strouhal_feed import StrouhalFeed
+from flapping_ros.util.errors import FlappingInputError
 
 #: Largest wait between two looks at a request while waiting for a message's time [s].
 POLL = 0.05
@@ -52,6 +59,17 @@ class BagPlayback:
             self.channels[name] = self.server.ros_channel(schema)
             if name.endswith('rig/parameters'):
                 self.server.latch(self.channels[name])
+        self._decoders = {}   # topic -> (kind, cdr decoder) for the strouhal channels
+        self._feeds = {}      # rig node name -> StrouhalFeed
+        for name in self.topics:
+            info = bag.topics[name]
+            kind = {'rcl_interfaces/msg/ParameterEvent': 'parameters',
+                    'diagnostic_msgs/msg/DiagnosticArray': 'diagnostics'}.get(info.type)
+            if kind is not None and info.definition:
+                try:
+                    self._decoders[name] = (kind, compile_decoder(info.type, info.definition))
+                except FlappingInputError:
+                    pass     # the channel still carries the messages; only St is left out
 
     # --- the app's requests (SDK thread) ----------------------------------------------------
     def on_request(self, request):
@@ -101,6 +119,8 @@ class BagPlayback:
                 self.server.log(self.channels[message.topic], message.data,
                                 log_time=message.log_time)
                 self.counts[message.topic] += 1
+                if message.topic in self._decoders:
+                    self._feed_strouhal(message)
                 with self._cond:
                     self._position = message.log_time
                 if time.monotonic() >= next_time:
@@ -110,6 +130,32 @@ class BagPlayback:
                 if not self._finish_pass():
                     return sum(self.counts.values())
         return sum(self.counts.values())
+
+    def _feed_strouhal(self, message):
+        """rig/parameters and diagnostics of the bag feed each rig's ``strouhal`` channel
+        (as in the live bridge; the model's St is computed from the recorded parameters)."""
+        kind, decode = self._decoders[message.topic]
+        try:
+            fields = decode(message.data)
+        except (FlappingInputError, ValueError, KeyError, IndexError, struct.error):
+            return
+        if kind == 'parameters':
+            node = fields.get('node', '')
+            feed = self._feeds.get(node)
+            if feed is None:
+                namespace = message.topic[:-len('rig/parameters')].rstrip('/')
+                feed = self._feeds[node] = StrouhalFeed(self.server, namespace, node)
+            feed.on_parameters({p['name']: decoded_value(p)[1]
+                                for p in fields.get('new_parameters', [])
+                                + fields.get('changed_parameters', [])})
+            return
+        stamp = fields.get('header.stamp.sec', 0) * 1_000_000_000 + fields.get(
+            'header.stamp.nanosec', 0)
+        statuses = [(s.get('hardware_id', ''), {kv.get('key'): kv.get('value')
+                                                for kv in s.get('values', [])})
+                    for s in fields.get('status', [])]
+        for feed in self._feeds.values():
+            feed.on_diagnostics(stamp, statuses, log_time=message.log_time)
 
     def _wait_until_due(self, log_time, anchor):
         """Sleep until ``log_time`` is due at the current speed (pauses hold the clock);
@@ -141,10 +187,15 @@ class BagPlayback:
                 return True
             self._ended = True
             self._position = self.end_ns
-            self.server.broadcast_playback_state(self._state())
+            state = self._state()
+        # (not under the lock: the SDK may be calling on_request on another thread)
+        self.server.broadcast_playback_state(state)
+        with self._cond:
             while not self.stop_requested and self._seek is None:
                 self._cond.wait(POLL)
             return not self.stop_requested
 
     def close(self):
+        for feed in self._feeds.values():
+            feed.close()
         self.server.stop()

@@ -10,6 +10,13 @@ import math
 import foxglove
 from foxglove import ParameterType
 
+#: rcl_interfaces/ParameterType ids (the index) -> kind names.
+KINDS = ('not_set', 'bool', 'integer', 'double', 'string', 'byte_array', 'bool_array',
+         'integer_array', 'double_array', 'string_array')
+#: The ParameterValue field holding each kind's value (same index).
+VALUE_FIELDS = (None, 'bool_value', 'integer_value', 'double_value', 'string_value',
+                'byte_array_value', 'bool_array_value', 'integer_array_value',
+                'double_array_value', 'string_array_value')
 #: kind -> the Python type of its values (arrays: of their elements).
 _SCALARS = {'bool': bool, 'integer': int, 'double': float, 'string': str}
 
@@ -72,6 +79,16 @@ def from_foxglove(parameter):
                          '(bool, integer, double or string)')
     raise ValueError(f'{parameter.name}: a {type(value).__name__} value cannot be a ROS '
                      'parameter')
+
+
+def decoded_value(fields, prefix='value.'):
+    """``(kind, value)`` of a ParameterValue decoded by :mod:`flapping_ros.bag.cdr` (flat
+    ``'value.type'``, ``'value.double_value'`` ... keys)."""
+    type_id = fields.get(prefix + 'type', 0)
+    if not 0 < type_id < len(KINDS):
+        return 'not_set', None
+    value = fields.get(prefix + VALUE_FIELDS[type_id])
+    return KINDS[type_id], list(value) if isinstance(value, (tuple, list)) else value
 
 
 def finite_or_none(value):

@@ -25,7 +25,9 @@ from flapping_ros.live_view.channels import (
     ros_channel_schema,
     split_service_definition,
 )
+from flapping_ros.live_view.parameter_values import KINDS, VALUE_FIELDS
 from flapping_ros.live_view.server import DEFAULT_HOST, DEFAULT_PORT, ViewServer, ViewService
+from flapping_ros.live_view.strouhal_feed import StrouhalFeed
 from flapping_ros.ros.runtime import describe_exception, init_context, own_arguments
 from flapping_ros.util.command_line import OneLineArgumentParser, report_error
 from flapping_ros.util.errors import FlappingInputError
@@ -34,12 +36,6 @@ NODE_NAME = 'foxglove_bridge'
 SIM_NODE = 'flapping_sim'
 #: How long a parameter or service call to the rig may take before the app is told [s].
 CALL_TIMEOUT = 3.0
-#: rcl_interfaces/ParameterType ids -> kind names of live_view.parameter_values.
-KINDS = ('not_set', 'bool', 'integer', 'double', 'string', 'byte_array', 'bool_array',
-         'integer_array', 'double_array', 'string_array')
-_FIELDS = (None, 'bool_value', 'integer_value', 'double_value', 'string_value',
-           'byte_array_value', 'bool_array_value', 'integer_array_value',
-           'double_array_value', 'string_array_value')
 
 
 def ros_value(kind, value):
@@ -48,10 +44,10 @@ def ros_value(kind, value):
 
     type_id = KINDS.index(kind)
     message = ParameterValue(type=type_id)
-    if _FIELDS[type_id]:
+    if VALUE_FIELDS[type_id]:
         if kind == 'byte_array':
             value = [bytes([b]) for b in value]
-        setattr(message, _FIELDS[type_id], value)
+        setattr(message, VALUE_FIELDS[type_id], value)
     return message
 
 
@@ -187,8 +183,8 @@ class FoxgloveBridge:
             'other': QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                                 reliability=ReliabilityPolicy.RELIABLE),
         }
-        self._strouhal = _StrouhalFeed(self.server, namespace, self.sim_name,
-                                       node.get_logger())
+        self._strouhal = StrouhalFeed(self.server, namespace, self.sim_name,
+                                      node.get_logger().info)
         for topic in BRIDGED_TOPICS:
             name = resolve(namespace, topic.name)
             package, _, short = topic.type.split('/')
@@ -203,7 +199,7 @@ class FoxgloveBridge:
             if topic.latched:
                 self.server.latch(channel)
             kind = 'stream' if topic.stream else 'latched' if topic.latched else 'other'
-            extra = {'/diagnostics': self._strouhal.on_diagnostics,
+            extra = {'/diagnostics': self._on_diagnostics,
                      'rig/parameters': self._on_parameters}.get(topic.name)
             node.create_subscription(message_class, name, self._forward(name, channel, extra),
                                      qos[kind], raw=True)
@@ -237,73 +233,20 @@ class FoxgloveBridge:
         self.server.publish_parameters([to_foxglove(n, *kv) for n, kv in values.items()])
         self._strouhal.on_parameters({n: v for n, (_, v) in values.items()})
 
-    def close(self):
-        self._strouhal.close()
-        self.server.stop()
-
-
-class _StrouhalFeed:
-    """The ``strouhal`` channel: the running St of each diagnostics of this rig, next to the
-    model's St (computed off the executor thread whenever the rig's parameters change)."""
-
-    def __init__(self, server, namespace, sim_name, logger):
-        from flapping_ros.live_view import strouhal_channel as sc
-
-        self._sc = sc
-        self._channel = server.json_channel(resolve(namespace, sc.TOPIC), sc.SCHEMA_NAME,
-                                            sc.SCHEMA_BYTES)
-        self._sim_name, self._logger = sim_name, logger
-        self._model = (None, 'unknown')
-        self._inputs = {}
-        self._wake = threading.Condition()
-        self._pending = None
-        self._closed = False
-        self._thread = threading.Thread(target=self._work, name='model_strouhal', daemon=True)
-        self._thread.start()
-
-    def on_parameters(self, values):
-        merged = {**self._inputs, **values}
-        if merged != self._inputs:
-            self._inputs = merged
-            with self._wake:
-                self._pending = dict(merged)
-                self._wake.notify()
-
-    def _work(self):
-        while True:
-            with self._wake:
-                while self._pending is None and not self._closed:
-                    self._wake.wait()
-                if self._closed:
-                    return
-                values, self._pending = self._pending, None
-            model = self._sc.model_strouhal(values)
-            if model != self._model:
-                self._model = model
-                self._logger.info(f"model St for {self._sim_name}'s parameters: "
-                                  + (f'{model[0]:.6g}' if model[0] is not None else model[1]))
-
-    def on_diagnostics(self, data):
+    def _on_diagnostics(self, data):
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.serialization import deserialize_message
 
-        if not self._channel.base.has_sinks():
+        if not self._strouhal.wants_diagnostics():
             return
         array = deserialize_message(data, DiagnosticArray)
-        statuses = [(s.hardware_id, {kv.key: kv.value for kv in s.values})
-                    for s in array.status]
-        if not any(hardware_id == self._sim_name for hardware_id, _ in statuses):
-            return
-        running = self._sc.running_strouhal(statuses, self._sim_name)
         stamp = array.header.stamp.sec * 1_000_000_000 + array.header.stamp.nanosec
-        model, state = self._model
-        self._channel.log(self._sc.message(stamp, running, model, state))
+        self._strouhal.on_diagnostics(stamp, [(s.hardware_id, {kv.key: kv.value for kv in s.values})
+                                              for s in array.status])
 
     def close(self):
-        with self._wake:
-            self._closed = True
-            self._wake.notify()
-        self._thread.join(timeout=2.0)
+        self._strouhal.close()
+        self.server.stop()
 
 
 def build_parser(prog='foxglove'):

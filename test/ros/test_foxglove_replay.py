@@ -65,19 +65,23 @@ def test_replay_serves_the_bags_messages_with_playback_controls(tmp_path):
         client.ws.send(_playback_request(1, 4.0, request_id='pause'))
         client.ws.send(_playback_request(0, 8.0, seek=recorded[0][0], request_id='seek'))
         client.subscribe(['/odom'])
-        got = []
-        while len(got) < len(recorded):
-            item = client.wait_for(lambda i: i[0] == 'binary' and i[1] == 0x01, 30,
-                                   f'/odom message {len(got) + 1} of {len(recorded)}')
+        got, ended = [], []
+        # The SDK sends playback states on its control queue, data on another: the "ended"
+        # state (opcode 0x05, status 3) may overtake the last messages.
+        while len(got) < len(recorded) or not ended:
+            item = client.wait_for(lambda i: i[0] == 'binary' and i[1] in (0x01, 0x05), 30,
+                                   f'/odom message {len(got) + 1} of {len(recorded)} and '
+                                   f'the state "ended" ({len(ended)})')
+            if item[1] == 0x05:
+                if item[2][0] == 3 and got:
+                    ended.append(struct.unpack_from('<Q', item[2], 1)[0])
+                continue
             log_time, data = item[2][1], item[2][2]
             if not got and log_time != recorded[0][0]:
                 continue         # sent before the seek took effect
             got.append((log_time, data))
         assert got == recorded
-        # At the end the server reports the playback state "ended" (opcode 0x05, status 3).
-        state = client.wait_for(lambda i: i[0] == 'binary' and i[1] == 0x05 and i[2][0] == 3,
-                                30, 'playback state ended')
-        assert struct.unpack_from('<Q', state[2], 1)[0] == _log_time_range(path)[1]
+        assert ended == [_log_time_range(path)[1]]
         client.close()
         assert replay.proc.poll() is None
     finally:
