@@ -47,6 +47,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_parameter_maps.py
 	$(BIN)/python benchmarks/bench_sim.py
 	$(BIN)/python benchmarks/bench_record.py
+	$(BIN)/python benchmarks/bench_foxglove.py
 
 # The paper's figures, tables and the bifurcation analysis (PNG, CSV, JSON in out/paper).
 paper: $(STAMP)

@@ -10,7 +10,8 @@ ROS_DOMAIN_ID and keeps it running. Then, alternately, ``--repeats`` times:
   client receives per topic are measured over ``--seconds``; then the bridge is stopped.
 
 Printed: each window, and the medians: rig alone, rig with the bridge, the bridge, the ratio
-rig-with / rig-alone, and the client's receive rates. CPU share = CPU seconds / wall seconds
+rig-with / rig-alone, the rig's own achieved publish rate (from its diagnostics, as the client
+receives them) and the client's receive rates per topic. CPU share = CPU seconds / wall seconds
 (1.0 = one core). On a shared machine the numbers move with the other load: repeat.
 
     python benchmarks/bench_foxglove.py [--seconds 10] [--repeats 3] [--domain 151] [--json]
@@ -27,6 +28,8 @@ import threading
 import time
 
 from websockets.sync.client import connect
+
+from flapping_ros.bag.cdr import compile_decoder
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
@@ -96,6 +99,8 @@ class Client:
     def __init__(self, url):
         self.ws = connect(url, subprotocols=['foxglove.sdk.v1'], max_size=2 ** 24, legacy=True)
         self.counts, self.topics = {}, {}
+        self.rig_rates = []      # the rig's own achieved_publish_rate_hz (its diagnostics)
+        self._diagnostics = None
         self.stop = False
         self.thread = threading.Thread(target=self._run, daemon=True)
         self.thread.start()
@@ -116,11 +121,19 @@ class Client:
                     for channel in new:
                         subscribed.add(channel['id'])
                         self.topics[channel['id']] = channel['topic']
+                        if channel['topic'] == '/diagnostics':
+                            self._diagnostics = compile_decoder(channel['schemaName'],
+                                                                channel['schema'])
                     self.ws.send(json.dumps({'op': 'subscribe', 'subscriptions': [
                         {'id': c['id'], 'channelId': c['id']} for c in new]}))
             elif frame[0] == 0x01:
                 topic = self.topics.get(int.from_bytes(frame[1:5], 'little'))
                 self.counts[topic] = self.counts.get(topic, 0) + 1
+                if topic == '/diagnostics' and self._diagnostics is not None:
+                    for status in self._diagnostics(bytes(frame[13:]))['status']:
+                        values = {kv['key']: kv['value'] for kv in status['values']}
+                        if 'achieved_publish_rate_hz' in values:
+                            self.rig_rates.append(float(values['achieved_publish_rate_hz']))
 
     def close(self):
         self.stop = True
@@ -147,7 +160,7 @@ def main(argv=None):
     env = _env(args.domain)
     sim = Child([os.path.join(BIN, 'flapping-ros'), 'sim', '--ros-args',
                  '-p', 'publish_rate_hz:=1000.0', '-p', 'real_time_factor:=1.0'], env)
-    alone, with_bridge, bridge_cpu, rates = [], [], [], []
+    alone, with_bridge, bridge_cpu, rates, rig_rate = [], [], [], [], []
     try:
         sim.wait_for('rig ready')
         time.sleep(2.0)
@@ -167,9 +180,12 @@ def main(argv=None):
                         raise RuntimeError('no /odom through the bridge')
                     time.sleep(0.1)
                 before = dict(client.counts)
+                rates_before = len(client.rig_rates)
                 (rig, fox), wall = window([sim.proc.pid, bridge.proc.pid], args.seconds)
                 received = {t: (client.counts.get(t, 0) - before.get(t, 0)) / wall
                             for t in client.counts}
+                own = client.rig_rates[rates_before:]
+                rig_rate.append(statistics.median(own) if own else float('nan'))
             finally:
                 if client is not None:
                     client.close()
@@ -182,8 +198,8 @@ def main(argv=None):
             bridge_cpu.append(fox)
             rates.append(received)
             print(f'[{repeat + 1}] rig with bridge: {rig:.3f} CPU, bridge {fox:.3f} CPU; '
-                  'client receives/s: ' + ', '.join(f'{t} {r:.0f}'
-                                                    for t, r in sorted(received.items())),
+                  f'rig publishes {rig_rate[-1]:.0f}/s (its diagnostics); client receives/s: '
+                  + ', '.join(f'{t} {r:.0f}' for t, r in sorted(received.items())),
                   flush=True)
     finally:
         sim.stop()
@@ -191,7 +207,7 @@ def main(argv=None):
     result = {
         'seconds': args.seconds, 'repeats': args.repeats,
         'rig_alone_cpu': median(alone), 'rig_with_bridge_cpu': median(with_bridge),
-        'bridge_cpu': median(bridge_cpu),
+        'bridge_cpu': median(bridge_cpu), 'rig_publish_rate_hz': median(rig_rate),
         'rig_cpu_ratio': median(with_bridge) / median(alone),
         'client_rates_hz': {t: median(r.get(t, 0.0) for r in rates)
                             for t in sorted(set().union(*rates))},
@@ -204,7 +220,8 @@ def main(argv=None):
               f"{result['rig_alone_cpu']:.3f} CPU | rig with bridge "
               f"{result['rig_with_bridge_cpu']:.3f} CPU, bridge {result['bridge_cpu']:.3f} CPU"
               f" | rig with / alone = {result['rig_cpu_ratio']:.2f}")
-        print('client receive rates [1/s]: ' + ', '.join(
+        print(f"the rig's own publish rate (diagnostics) {result['rig_publish_rate_hz']:.0f}/s; "
+              'client receive rates [1/s]: ' + ', '.join(
             f'{t} {r:.0f}' for t, r in result['client_rates_hz'].items()))
     return 0
 
