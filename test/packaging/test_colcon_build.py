@@ -5,7 +5,7 @@ import sys
 
 from conftest import installed_env
 
-EXECUTABLES = ('sim', 'record', 'replay', 'analyze', 'flapping-ros')
+EXECUTABLES = ('sim', 'record', 'replay', 'analyze', 'foxglove', 'flapping-ros')
 
 
 def test_ament_index_marker_and_package_share(colcon_install):
@@ -16,6 +16,7 @@ def test_ament_index_marker_and_package_share(colcon_install):
     assert (colcon_install / 'share' / 'flapping_ros' / 'config' / 'aero_constants.yaml').is_file()
     share = colcon_install / 'share' / 'flapping_ros'
     assert (share / 'config' / 'fastdds_localhost.xml').is_file()
+    assert (share / 'config' / 'foxglove_layout.json').is_file()
     for name in ('rig.launch.py', 'rig.launch.xml'):   # where `ros2 launch flapping_ros` looks
         assert (colcon_install / 'share' / 'flapping_ros' / 'launch' / name).is_file(), name
 

@@ -287,3 +287,19 @@ def test_bridge_survives_disconnects_and_garbage_and_serves_a_new_client(live):
         client.close()
     assert live['sim'].proc.poll() is None
     assert 'Traceback' not in live['bridge'].output
+
+
+def test_bad_port_and_a_port_in_use_are_one_line_and_exit_2(ros_env):
+    import subprocess
+
+    with socket.socket() as taken:
+        taken.bind(('127.0.0.1', 0))
+        taken.listen()
+        for args, expected in ((['--port', '70000'], '--port must be in 0..65535'),
+                               (['--port', str(taken.getsockname()[1])], 'cannot serve Foxglove')):
+            result = subprocess.run([venv_bin('flapping-ros'), 'foxglove', *args], env=ros_env,
+                                    capture_output=True, text=True, timeout=60)
+            assert result.returncode == 2, result.stderr
+            lines = result.stderr.strip().splitlines()
+            assert len(lines) == 1 and expected in lines[0], result.stderr
+            assert 'Traceback' not in result.stderr

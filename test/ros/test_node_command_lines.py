@@ -6,7 +6,8 @@ from conftest import venv_bin
 
 
 @pytest.mark.parametrize('command', [['sim'], ['record'], ['replay', 'somewhere'],
-                                     ['flapping-ros', 'sim'], ['flapping-ros', 'record']])
+                                     ['flapping-ros', 'sim'], ['flapping-ros', 'record'],
+                                     ['foxglove'], ['flapping-ros', 'foxglove']])
 @pytest.mark.parametrize('ros_args', [['--ros-args', '-r'], ['--ros-args', '-p'],
                                       ['--ros-args', '--bogus']])
 def test_bad_ros_arguments_are_one_line(command, ros_args, ros_env):
