@@ -299,6 +299,10 @@ def _main(argv, stop):
             f'serving {bridge.sim_name} on {bridge.server.url} (Foxglove / Lichtblick: open '
             f'connection, Foxglove WebSocket, {bridge.server.url}); topics: '
             + ', '.join(bridge.counts))
+        if args.host not in ('127.0.0.1', 'localhost', '::1'):
+            node.get_logger().warning(
+                f'listening on {args.host}: anyone who can reach this address can read the rig '
+                'and set its parameters (the protocol has no authentication)')
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
         started = time.monotonic()

@@ -303,3 +303,29 @@ def test_bad_port_and_a_port_in_use_are_one_line_and_exit_2(ros_env):
             lines = result.stderr.strip().splitlines()
             assert len(lines) == 1 and expected in lines[0], result.stderr
             assert 'Traceback' not in result.stderr
+
+
+def test_a_namespaced_rig_is_bridged_under_its_namespace(launch):
+    launch([venv_bin('sim'), '--ros-args', '-r', '__ns:=/rig2', '-p', 'publish_rate_hz:=100.0'])
+    bridge = launch([venv_bin('foxglove'), '--port', '0', '--ros-args', '-r', '__ns:=/rig2'])
+    url = bridge.wait_for(r'serving /rig2/flapping_sim on (ws://127\.0\.0\.1:\d+)',
+                          timeout=60).group(1)
+    client = FoxgloveClient(url)
+    try:
+        client.wait_for_channels(['/rig2/odom', '/rig2/wrench/lift', '/rig2/rig/parameters',
+                                  '/rig2/strouhal', '/diagnostics', '/clock'], timeout=20)
+        assert not any(topic.startswith('/odom') for topic in client.channels)
+        client.wait_for(lambda _: '/rig2/flapping_sim/pause' in client.services, 10, 'pause')
+        decode = _decoder(client, '/rig2/odom')
+        client.subscribe(['/rig2/odom'])
+        item = client.wait_for(lambda i: i[0] == 'binary' and i[1] == 0x01, 30, '/rig2/odom')
+        fields = decode(item[2][2])
+        assert (fields['header.frame_id'], fields['child_frame_id']) == ('rig2/odom',
+                                                                         'rig2/plate')
+        client.send_json({'op': 'getParameters', 'parameterNames': ['re_f'], 'id': 'ns'})
+        values = _parameter_values(client, 'ns')[1]['parameters']
+        from flapping_ros.rig.settings import SIM_PARAMETERS
+        assert values == [{'name': 're_f', 'type': 'float64',
+                           'value': SIM_PARAMETERS['re_f'].default}]
+    finally:
+        client.close()
