@@ -6,6 +6,7 @@ reader) reads it: the very CDR bytes at their recorded log times.
 """
 import os
 import struct
+import time
 
 from conftest import ManagedProcess, venv_bin
 from foxglove_client import FoxgloveClient
@@ -82,6 +83,20 @@ def test_replay_serves_the_bags_messages_with_playback_controls(tmp_path):
             got.append((log_time, data))
         assert got == recorded
         assert ended == [_log_time_range(path)[1]]
+        # Seek to the start while paused: nothing is sent until play; then the bag from there.
+        client.ws.send(_playback_request(1, 8.0, seek=recorded[0][0], request_id='hold'))
+        state = client.wait_for(lambda i: i[0] == 'binary' and i[1] == 0x05, 20, 'a state')
+        assert state[2][0] == 1                                  # paused
+        deadline = time.monotonic() + 1.0
+        while time.monotonic() < deadline:
+            try:
+                item = client.next(max(0.0, deadline - time.monotonic()))
+            except TimeoutError:
+                break
+            assert not (item[0] == 'binary' and item[1] == 0x01), 'data while paused'
+        client.ws.send(_playback_request(0, 8.0, request_id='go'))
+        item = client.wait_for(lambda i: i[0] == 'binary' and i[1] == 0x01, 20, 'data on play')
+        assert (item[2][1], item[2][2]) == recorded[0]
         client.close()
         assert replay.proc.poll() is None
     finally:
