@@ -12,6 +12,9 @@ the model's St (:mod:`flapping_ros.live_view.strouhal_channel`).
 
 Binds 127.0.0.1:8765 by default: loopback only (``--host 0.0.0.0`` to serve the network).
 Streams are taken best effort with a short history, so a slow viewer never slows the rig down.
+The 1 kHz streams are taken by a thread of their own (a wait set and rclpy's raw take, many
+messages per wake-up, as the recorder does) on a second node, ``foxglove_bridge_streams``,
+that no executor spins; the executor serves the rest (parameters, services, low-rate topics).
 """
 import argparse
 import os
@@ -34,6 +37,10 @@ from flapping_ros.util.errors import FlappingInputError
 
 NODE_NAME = 'foxglove_bridge'
 SIM_NODE = 'flapping_sim'
+#: Messages taken from one stream per wake-up before the other streams get their turn.
+DRAIN_LIMIT = 1000
+#: Longest wait of the stream thread [ns] (how soon it sees a stop).
+WAIT_NS = 100_000_000
 #: How long a parameter or service call to the rig may take before the app is told [s].
 CALL_TIMEOUT = 3.0
 
@@ -185,6 +192,12 @@ class FoxgloveBridge:
         }
         self._strouhal = StrouhalFeed(self.server, namespace, self.sim_name,
                                       node.get_logger().info)
+        import rclpy
+        self._streams_node = rclpy.create_node(f'{node.get_name()}_streams',
+                                               context=node.context,
+                                               start_parameter_services=False)
+        self._streams = []     # (subscription, message class, channel, name)
+        self._stop_streams = threading.Event()
         for topic in BRIDGED_TOPICS:
             name = resolve(namespace, topic.name)
             package, _, short = topic.type.split('/')
@@ -198,27 +211,67 @@ class FoxgloveBridge:
             channel = self.server.ros_channel(schema)
             if topic.latched:
                 self.server.latch(channel)
-            kind = 'stream' if topic.stream else 'latched' if topic.latched else 'other'
+            self.counts[name] = 0
+            if topic.stream:
+                subscription = self._streams_node.create_subscription(
+                    message_class, name, lambda _: None, qos['stream'], raw=True)
+                self._streams.append((subscription, message_class, channel, name))
+                continue
+            kind = 'latched' if topic.latched else 'other'
             extra = {'/diagnostics': self._on_diagnostics,
                      'rig/parameters': self._on_parameters}.get(topic.name)
             node.create_subscription(message_class, name, self._forward(name, channel, extra),
                                      qos[kind], raw=True)
-            self.counts[name] = 0
+        self._pump = threading.Thread(target=self._pump_streams, name='foxglove_streams',
+                                      daemon=True)
+        self._pump.start()
 
     def _forward(self, name, channel, extra=None):
-        base, counts, log = channel.base, self.counts, self.server.log
-        if extra is not None:
-            def callback(data):
-                counts[name] += 1
-                log(channel, data)
-                extra(data)
-            return callback
+        counts, log = self.counts, self.server.log
 
-        def stream(data):
+        def callback(data):
             counts[name] += 1
-            if base.has_sinks():
-                base.log(data)
-        return stream
+            log(channel, data)
+            if extra is not None:
+                extra(data)
+        return callback
+
+    def _pump_streams(self):
+        """The stream thread: wait on every stream, drain each ready one, forward the bytes
+        (to the SDK only when a client is subscribed to that channel)."""
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+        if not self._streams:
+            return
+        context = self._streams_node.context
+        wait_set = _rclpy.WaitSet(len(self._streams), 0, 0, 0, 0, 0, context.handle)
+        streams = [(s.handle, s.handle.pointer, cls, ch.base, name)
+                   for s, cls, ch, name in self._streams]
+        counts = self.counts
+        try:
+            while not self._stop_streams.is_set() and context.ok():
+                wait_set.clear_entities()
+                for handle, _, _, _, _ in streams:
+                    wait_set.add_subscription(handle)
+                wait_set.wait(WAIT_NS)
+                ready = set(wait_set.get_ready_entities('subscription'))
+                for handle, pointer, message_class, base, name in streams:
+                    if pointer not in ready:
+                        continue
+                    take = handle.take_message
+                    wanted = base.has_sinks()
+                    for _ in range(DRAIN_LIMIT):
+                        taken = take(message_class, True)
+                        if taken is None:
+                            break
+                        counts[name] += 1
+                        if wanted:
+                            base.log(taken[0])
+        except Exception as error:  # noqa: BLE001 - at shutdown (context gone) or a bug: one line
+            if not self._stop_streams.is_set() and context.ok():
+                self.node.get_logger().error(
+                    f'the stream thread stopped: {describe_exception(error)}; the streams are '
+                    'no longer bridged (parameters and services still are)')
 
     def _on_parameters(self, data):
         from rcl_interfaces.msg import ParameterEvent
@@ -245,8 +298,11 @@ class FoxgloveBridge:
                                               for s in array.status])
 
     def close(self):
+        self._stop_streams.set()
+        self._pump.join(timeout=2.0)
         self._strouhal.close()
         self.server.stop()
+        self._streams_node.destroy_node()
 
 
 def build_parser(prog='foxglove'):
