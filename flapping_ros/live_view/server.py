@@ -17,6 +17,9 @@ from flapping_ros.util.errors import FlappingInputError
 
 DEFAULT_HOST = '127.0.0.1'
 DEFAULT_PORT = 8765
+#: Outgoing messages buffered per client (the SDK drops the oldest data message beyond it):
+#: about one second of the rig's four 1 kHz streams.
+BACKLOG = 4096
 
 
 @dataclasses.dataclass(frozen=True)
@@ -121,7 +124,8 @@ class ViewServer:
                 capabilities=capabilities, server_listener=_Listener(self),
                 supported_encodings=['cdr', 'json'],
                 services=[_sdk_service(s) for s in services] or None,
-                playback_time_range=time_range if playback is not None else None)
+                playback_time_range=time_range if playback is not None else None,
+                message_backlog_size=BACKLOG)
         except RuntimeError as error:
             text = str(error).replace('FoxgloveError: ', '')
             raise FlappingInputError(f'cannot serve Foxglove on {host}:{port}: {text}; '

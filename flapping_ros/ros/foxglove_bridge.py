@@ -37,6 +37,9 @@ from flapping_ros.util.errors import FlappingInputError
 
 NODE_NAME = 'foxglove_bridge'
 SIM_NODE = 'flapping_sim'
+#: History of the stream subscriptions: 0.2 s at 1 kHz for a stream thread that is not
+#: scheduled for a while (a loaded machine); best effort, so the rig is never held back.
+STREAM_DEPTH = 200
 #: Messages taken from one stream per wake-up before the other streams get their turn.
 DRAIN_LIMIT = 1000
 #: Longest wait of the stream thread [ns] (how soon it sees a stop).
@@ -182,7 +185,7 @@ class FoxgloveBridge:
                                  services=rig_services(node, self.sim_name))
         self.counts = {}
         qos = {
-            'stream': QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+            'stream': QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
                                  reliability=ReliabilityPolicy.BEST_EFFORT),
             'latched': QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                                   reliability=ReliabilityPolicy.RELIABLE,
