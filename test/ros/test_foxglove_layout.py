@@ -66,6 +66,8 @@ def test_layout_is_a_complete_mosaic_of_known_panels():
     assert layout['configById']['3D!scene']['topics']['/markers']['visible'] is True
     assert layout['configById']['3D!scene']['followTf'] == 'odom'
     assert layout['configById']['DiagnosticSummary!summary']['topicToRender'] == '/diagnostics'
+    for config in layout['configById'].values():   # the title key of each app
+        assert config['foxglovePanelTitle'] == config['lichtblickPanelTitle']
 
 
 def test_every_plot_path_names_an_advertised_topic_and_existing_fields():
