@@ -4,6 +4,7 @@ The bag is written in this process by the in-process rig (test/inprocess_rig.py)
 WebSocket client receives is compared with the bag as the ``mcap`` library (an independent
 reader) reads it: the very CDR bytes at their recorded log times.
 """
+import json
 import os
 import struct
 import time
@@ -12,6 +13,7 @@ from conftest import ManagedProcess, venv_bin
 from foxglove_client import FoxgloveClient
 from inprocess_rig import InProcessRig, open_bag, values
 from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
 
 
 def _bag(tmp_path):
@@ -30,6 +32,21 @@ def _recorded(path, topic):
     with open(path / mcap, 'rb') as stream:
         return [(m.log_time, bytes(m.data)) for _, c, m in make_reader(stream).iter_messages()
                 if c.topic == topic]
+
+
+def _diagnostics_stamps(path):
+    """Header stamps [ns] of the bag's diagnostics, decoded by mcap_ros2 (independent)."""
+    (mcap,) = [p for p in os.listdir(path) if p.endswith('.mcap')]
+    stamps = []
+    with open(path / mcap, 'rb') as stream:
+        decoded = list(make_reader(stream, decoder_factories=[DecoderFactory()])
+                       .iter_decoded_messages(topics=['/diagnostics']))
+    for _, _, _, ros_msg in decoded:
+        stamp = ros_msg.header.stamp
+        stamps.append(stamp.sec * 1_000_000_000 + stamp.nanosec)
+        keys = {kv.key for status in ros_msg.status for kv in status.values}
+        assert 'strouhal' not in keys
+    return stamps
 
 
 def _log_time_range(path):
@@ -65,8 +82,8 @@ def test_replay_serves_the_bags_messages_with_playback_controls(tmp_path):
         # the bag arrives, the same bytes at the same log time, in order.
         client.ws.send(_playback_request(1, 4.0, request_id='pause'))
         client.ws.send(_playback_request(0, 8.0, seek=recorded[0][0], request_id='seek'))
-        client.subscribe(['/odom'])
-        got, ended = [], []
+        client.subscribe(['/odom', '/strouhal'])
+        got, ended, strouhal = [], [], []
         # The SDK sends playback states on its control queue, data on another: the "ended"
         # state (opcode 0x05, status 3) may overtake the last messages.
         while len(got) < len(recorded) or not ended:
@@ -77,12 +94,22 @@ def test_replay_serves_the_bags_messages_with_playback_controls(tmp_path):
                 if item[2][0] == 3 and got:
                     ended.append(struct.unpack_from('<Q', item[2], 1)[0])
                 continue
-            log_time, data = item[2][1], item[2][2]
+            topic, log_time, data = item[2]
+            if topic == '/strouhal':
+                strouhal.append(json.loads(data))
+                continue
             if not got and log_time != recorded[0][0]:
                 continue         # sent before the seek took effect
             got.append((log_time, data))
         assert got == recorded
         assert ended == [_log_time_range(path)[1]]
+        # The strouhal channel, rebuilt from the bag: one message per diagnostics of the rig,
+        # at its stamp; no running St (these diagnostics carry none).
+        assert client.channels['/strouhal']['encoding'] == 'json'
+        stamps = _diagnostics_stamps(path)
+        assert strouhal and all(m['running'] is None for m in strouhal)
+        assert {m['stamp']['sec'] * 1_000_000_000 + m['stamp']['nsec'] for m in strouhal} \
+            <= set(stamps)
         # Seek to the start while paused: nothing is sent until play; then the bag from there.
         client.ws.send(_playback_request(1, 8.0, seek=recorded[0][0], request_id='hold'))
         state = client.wait_for(lambda i: i[0] == 'binary' and i[1] == 0x05, 20, 'a state')
