@@ -18,6 +18,7 @@ import psutil
 import pytest
 from conftest import ManagedProcess, next_domain_id, venv_bin, with_process_tails
 from foxglove_client import FoxgloveClient
+from websockets.exceptions import ConnectionClosed
 
 from flapping_ros.bag.cdr import compile_decoder
 
@@ -270,10 +271,22 @@ def test_bridge_survives_disconnects_and_garbage_and_serves_a_new_client(live):
         client.ws.send(frame)
     for text in texts:
         client.ws.send(text)
-    try:
-        client.close()
-    except Exception:  # noqa: BLE001 - the server may have closed a misbehaving client
-        pass
+    # The server answers bad input with error statuses: wait until it has read the garbage
+    # (or closed the connection), so the checks below come after it was processed.
+    statuses, closed = 0, False
+    deadline = time.monotonic() + 15
+    while statuses < 20 and time.monotonic() < deadline:
+        try:
+            item = client.next(1.0)
+        except TimeoutError:
+            continue
+        except ConnectionClosed:
+            closed = True
+            break
+        if item[0] == 'json' and item[1].get('op') == 'status' and item[1]['level'] == 2:
+            statuses += 1
+    assert statuses >= 20 or closed, f'{statuses} error statuses and still open'
+    client.close()
     assert time.monotonic() - started < 30
     assert live['bridge'].proc.poll() is None, live['bridge'].output[-2000:]
     # A new client is served as before.
