@@ -54,7 +54,7 @@ class BagPlayback:
         self.channels = {}
         for name in self.topics:
             info = bag.topics[name]
-            schema = ros_channel_schema(name, info.type, info.definition or None,
+            schema = ros_channel_schema(name, info.type, info.definition,
                                         info.definition_encoding)
             self.channels[name] = self.server.ros_channel(schema)
             if name.endswith('rig/parameters'):

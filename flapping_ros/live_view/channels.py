@@ -1,13 +1,13 @@
 """Which rig topics the Foxglove view carries, and their ``ros2msg`` schemas (no ROS import).
 
 Messages pass through as the CDR bytes DDS delivered (or the bag holds); each channel carries
-the complete message definition the recorder writes into MCAP
-(:func:`flapping_ros.bag.format.message_definition`), so Foxglove and Lichtblick decode them
-natively.
+the complete message definition the recorder writes into MCAP (the live bridge looks it up with
+the recorder's code, ``replay --foxglove`` takes the one the bag stores), so Foxglove and
+Lichtblick decode them natively.
 """
 import dataclasses
 
-from flapping_ros.bag.format import MESSAGE_ENCODING, SCHEMA_ENCODING, message_definition
+from flapping_ros.bag.format import MESSAGE_ENCODING, SCHEMA_ENCODING
 
 
 @dataclasses.dataclass(frozen=True)
@@ -58,14 +58,10 @@ class ChannelSchema:
     message_encoding: str = MESSAGE_ENCODING
 
 
-def ros_channel_schema(topic, type_name, definition=None, definition_encoding=SCHEMA_ENCODING):
-    """The channel of ``topic`` carrying CDR messages of ``type_name`` (``pkg/msg/Type``).
-
-    ``definition``: the schema text as a bag stored it; None: built from the installed
-    ``.msg`` files, as the recorder does (FlappingInputError if the type is not installed).
+def ros_channel_schema(topic, type_name, definition, definition_encoding=SCHEMA_ENCODING):
+    """The channel of ``topic`` carrying CDR messages of ``type_name`` (``pkg/msg/Type``) with
+    the message ``definition`` (the recorder's text: a bag's, or the installed ``.msg`` files').
     """
-    if definition is None:
-        definition_encoding, definition = message_definition(type_name)
     return ChannelSchema(topic, type_name, definition_encoding, definition)
 
 

@@ -22,6 +22,9 @@ import sys
 import threading
 import time
 
+# (the recorder's message-definition lookup; on integ after the bag split:
+#  flapping_ros.ros.message_definitions.message_definition, same signature and result)
+from flapping_ros.bag.format import message_definition
 from flapping_ros.live_view.channels import (
     BRIDGED_TOPICS,
     resolve,
@@ -206,7 +209,8 @@ class FoxgloveBridge:
             package, _, short = topic.type.split('/')
             try:
                 message_class = getattr(importlib.import_module(f'{package}.msg'), short)
-                schema = ros_channel_schema(name, topic.type)
+                encoding, definition = message_definition(topic.type)
+                schema = ros_channel_schema(name, topic.type, definition, encoding)
             except (ImportError, AttributeError, FlappingInputError) as error:
                 node.get_logger().info(f'{name} not bridged: {topic.type} is not installed '
                                        f'({error})')
