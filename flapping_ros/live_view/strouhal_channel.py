@@ -49,10 +49,17 @@ def model_strouhal(values):
     from flapping_ros.util.errors import FlappingInputError
 
     try:
-        settings = SimSettings({k: v for k, v in values.items()
-                                if k in SimSettings().as_dict()})
-        state = terminal_state(settings['mass'], settings['amplitude'], settings['re_f'],
-                               c=settings.constants, v0=settings['initial_speed'])
+        known = {k: v for k, v in values.items() if k in SimSettings().as_dict()}
+        # (contract 2: settings become a frozen dataclass built by from_mapping, with
+        # attributes; until that lands they are built from the mapping and indexed)
+        if hasattr(SimSettings, 'from_mapping'):
+            settings = SimSettings.from_mapping(known)
+            value = settings.as_dict().__getitem__
+        else:
+            settings = SimSettings(known)
+            value = settings.__getitem__
+        state = terminal_state(value('mass'), value('amplitude'), value('re_f'),
+                               c=settings.constants, v0=value('initial_speed'))
     except (FlappingInputError, KeyError, TypeError, ValueError):
         return None, 'unknown'
     if state.undetermined is not None:
