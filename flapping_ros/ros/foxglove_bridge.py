@@ -369,8 +369,19 @@ def _main(argv, stop):
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
         started = time.monotonic()
+        failures, next_report = 0, 0.0
         while not stop.is_set() and context.ok():
-            executor.spin_once(timeout_sec=0.1)
+            try:
+                executor.spin_once(timeout_sec=0.1)
+            except Exception as error:  # noqa: BLE001 - one bad message: the bridge runs on
+                if not context.ok():
+                    break
+                failures += 1
+                if time.monotonic() >= next_report:   # (repeating: one line per 5 s)
+                    next_report = time.monotonic() + 5.0
+                    node.get_logger().error(
+                        f'a message or request failed and was dropped: '
+                        f'{describe_exception(error)} ({failures} so far); the bridge runs on')
             if args.duration and time.monotonic() - started >= args.duration:
                 break
         node.get_logger().info('stopped; messages taken: ' + ', '.join(
