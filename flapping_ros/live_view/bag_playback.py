@@ -69,7 +69,11 @@ class BagPlayback:
                 try:
                     self._decoders[name] = (kind, compile_decoder(info.type, info.definition))
                 except FlappingInputError:
-                    pass     # the channel still carries the messages; only St is left out
+                    continue     # the channel still carries the messages; only St is left out
+                if kind == 'parameters':     # the rig's channel exists before anyone connects
+                    first = next(iter(bag.messages([name])), None)
+                    if first is not None:
+                        self._feed_for(name, self._decode(first))
 
     # --- the app's requests (SDK thread) ----------------------------------------------------
     def on_request(self, request):
@@ -134,17 +138,12 @@ class BagPlayback:
     def _feed_strouhal(self, message):
         """rig/parameters and diagnostics of the bag feed each rig's ``strouhal`` channel
         (as in the live bridge; the model's St is computed from the recorded parameters)."""
-        kind, decode = self._decoders[message.topic]
-        try:
-            fields = decode(message.data)
-        except (FlappingInputError, ValueError, KeyError, IndexError, struct.error):
+        kind = self._decoders[message.topic][0]
+        fields = self._decode(message)
+        if fields is None:
             return
         if kind == 'parameters':
-            node = fields.get('node', '')
-            feed = self._feeds.get(node)
-            if feed is None:
-                namespace = message.topic[:-len('rig/parameters')].rstrip('/')
-                feed = self._feeds[node] = StrouhalFeed(self.server, namespace, node)
+            feed = self._feed_for(message.topic, fields)
             feed.on_parameters({p['name']: decoded_value(p)[1]
                                 for p in fields.get('new_parameters', [])
                                 + fields.get('changed_parameters', [])})
@@ -156,6 +155,21 @@ class BagPlayback:
                     for s in fields.get('status', [])]
         for feed in self._feeds.values():
             feed.on_diagnostics(stamp, statuses, log_time=message.log_time)
+
+    def _decode(self, message):
+        try:
+            return self._decoders[message.topic][1](message.data)
+        except (FlappingInputError, ValueError, KeyError, IndexError, struct.error):
+            return None
+
+    def _feed_for(self, topic, fields):
+        """The strouhal feed of the rig that sent a ``rig/parameters`` event (made once)."""
+        node = (fields or {}).get('node', '')
+        feed = self._feeds.get(node)
+        if feed is None:
+            namespace = topic[:-len('rig/parameters')].rstrip('/')
+            feed = self._feeds[node] = StrouhalFeed(self.server, namespace, node)
+        return feed
 
     def _wait_until_due(self, log_time, anchor):
         """Sleep until ``log_time`` is due at the current speed (pauses hold the clock);

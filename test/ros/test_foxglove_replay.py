@@ -74,7 +74,8 @@ def test_replay_serves_the_bags_messages_with_playback_controls(tmp_path):
     try:
         url = replay.wait_for(r'serving .* on (ws://127\.0\.0\.1:\d+)', timeout=30).group(1)
         client = FoxgloveClient(url)
-        client.wait_for_channels(['/odom', '/rig/parameters', '/diagnostics'], timeout=20)
+        client.wait_for_channels(['/odom', '/rig/parameters', '/diagnostics', '/strouhal'],
+                                 timeout=20)
         assert 'playbackControl' in client.server_info['capabilities']
         start = client.server_info['dataStartTime']
         assert start['sec'] * 1_000_000_000 + start['nsec'] == _log_time_range(path)[0]
