@@ -56,6 +56,19 @@ def _log_time_range(path):
     return min(times), max(times)
 
 
+def _drain(client, seconds):
+    """Everything the client receives for ``seconds``."""
+    items, deadline = [], time.monotonic() + seconds
+    while True:
+        remaining = deadline - time.monotonic()
+        if remaining <= 0:
+            return items
+        try:
+            items.append(client.next(remaining))
+        except TimeoutError:
+            return items
+
+
 def _playback_request(command, speed, seek=None, request_id='r'):
     """Client opcode 0x03: command (0 play, 1 pause), float32 speed, had_seek, uint64 seek
     time [ns], uint32 length + request id."""
@@ -79,11 +92,15 @@ def test_replay_serves_the_bags_messages_with_playback_controls(tmp_path):
         assert 'playbackControl' in client.server_info['capabilities']
         start = client.server_info['dataStartTime']
         assert start['sec'] * 1_000_000_000 + start['nsec'] == _log_time_range(path)[0]
-        # Pause, then seek back to the start and play to the end: every /odom message of
-        # the bag arrives, the same bytes at the same log time, in order.
-        client.ws.send(_playback_request(1, 4.0, request_id='pause'))
-        client.ws.send(_playback_request(0, 8.0, seek=recorded[0][0], request_id='seek'))
+        # Subscribe and pause (whatever was already sent is read and dropped), then seek back
+        # to the start and play to the end: every /odom message of the bag arrives, the same
+        # bytes at the same log time, in order.
         client.subscribe(['/odom', '/strouhal'])
+        client.ws.send(_playback_request(1, 4.0, request_id='pause'))
+        state = client.wait_for(lambda i: i[0] == 'binary' and i[1] == 0x05, 20, 'paused')
+        assert state[2][0] in (1, 3)                       # paused (or ended already)
+        _drain(client, 0.5)
+        client.ws.send(_playback_request(0, 8.0, seek=recorded[0][0], request_id='seek'))
         got, ended, strouhal = [], [], []
         # The SDK sends playback states on its control queue, data on another: the "ended"
         # state (opcode 0x05, status 3) may overtake the last messages.
@@ -99,8 +116,6 @@ def test_replay_serves_the_bags_messages_with_playback_controls(tmp_path):
             if topic == '/strouhal':
                 strouhal.append(json.loads(data))
                 continue
-            if not got and log_time != recorded[0][0]:
-                continue         # sent before the seek took effect
             got.append((log_time, data))
         assert got == recorded
         assert ended == [_log_time_range(path)[1]]
@@ -115,13 +130,8 @@ def test_replay_serves_the_bags_messages_with_playback_controls(tmp_path):
         client.ws.send(_playback_request(1, 8.0, seek=recorded[0][0], request_id='hold'))
         state = client.wait_for(lambda i: i[0] == 'binary' and i[1] == 0x05, 20, 'a state')
         assert state[2][0] == 1                                  # paused
-        deadline = time.monotonic() + 1.0
-        while time.monotonic() < deadline:
-            try:
-                item = client.next(max(0.0, deadline - time.monotonic()))
-            except TimeoutError:
-                break
-            assert not (item[0] == 'binary' and item[1] == 0x01), 'data while paused'
+        assert not any(i[0] == 'binary' and i[1] == 0x01 for i in _drain(client, 1.0)), \
+            'data while paused'
         client.ws.send(_playback_request(0, 8.0, request_id='go'))
         item = client.wait_for(lambda i: i[0] == 'binary' and i[1] == 0x01, 20, 'data on play')
         assert (item[2][1], item[2][2]) == recorded[0]
