@@ -16,7 +16,7 @@ import time
 
 import psutil
 import pytest
-from conftest import ManagedProcess, next_domain_id, venv_bin, with_process_tails
+from conftest import ManagedProcess, next_domain_id, venv_bin, wait_until, with_process_tails
 from foxglove_client import FoxgloveClient
 from websockets.exceptions import ConnectionClosed
 
@@ -74,6 +74,10 @@ class DdsView:
     def odom_at(self, stamp):
         with self._lock:
             return self.odom.get(stamp)
+
+    def latest_stamp(self):
+        with self._lock:
+            return max(self.odom) if self.odom else None
 
     def _call(self, client, request, timeout=10.0):
         assert client.wait_for_service(timeout_sec=timeout), f'no {client.srv_name}'
@@ -163,6 +167,7 @@ def test_odom_over_websocket_decodes_to_what_dds_delivers(live):
     view = live['view']
     try:
         decode = _decoder(client, '/odom')
+        wait_until(lambda: view.latest_stamp() is not None, 30, 'odom over DDS in this process')
         client.subscribe(['/odom', '/rig/parameters'])
         matched, seen = 0, 0
         deadline = time.monotonic() + 30
@@ -173,12 +178,10 @@ def test_odom_over_websocket_decodes_to_what_dds_delivers(live):
             fields = decode(item[2][2])
             seen += 1
             stamp = fields['header.stamp.sec'] * 1_000_000_000 + fields['header.stamp.nanosec']
-            dds = None
-            for _ in range(100):     # the DDS copy may arrive a little later
-                dds = view.odom_at(stamp)
-                if dds is not None:
-                    break
-                time.sleep(0.01)
+            # the DDS copy may arrive a little later: wait until DDS has reached this stamp
+            wait_until(lambda: (view.latest_stamp() or -1) >= stamp, 10,
+                       f'stamp {stamp} over DDS in this process')
+            dds = view.odom_at(stamp)
             if dds is None:
                 continue
             assert (fields['pose.pose.position.x'], fields['pose.pose.position.z'],
