@@ -51,6 +51,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_bag_write.py
 	$(BIN)/python benchmarks/bench_cdr_decode.py
 	$(BIN)/python benchmarks/bench_message_definition.py
+	$(BIN)/python benchmarks/bench_foxglove.py
 
 # The paper's figures, tables and the bifurcation analysis (PNG, CSV, JSON in out/paper).
 paper: $(STAMP)
