@@ -135,6 +135,14 @@ SIM_PARAMETERS = types.MappingProxyType({spec.name: spec for spec in (
                   'twist covariance [m^2/s^2 for the linear, rad^2/s^2 for the angular '
                   'velocity, whose true value is exactly 0]; off-diagonal 0; live', 0.0, 1.0e6,
                   low_inclusive=False),
+    ParameterSpec('markers_rate_hz', 30.0, 'rate of the markers (MarkerArray) and of odom -> '
+                  'plate on /tf [Hz, wall clock]; sent from the latest published state, '
+                  'outside the physics loop; 0 turns both off; live', 0.0, 100.0),
+    ParameterSpec('marker_force_scale', 0.05, 'length of the lift and drag arrows per newton '
+                  '[m/N] (arrow = scale x the force published on wrench/lift, wrench/drag); '
+                  'live', 0.0, 1.0e3, low_inclusive=False),
+    ParameterSpec('trail_strokes', 3.0, 'the path trail marker covers the last this many '
+                  'strokes, a whole number [-]; 0: no trail; live', 0.0, 1000.0, integer=True),
     *_constant_specs(),
 )})
 

@@ -58,6 +58,7 @@ from flapping_ros.rig.engine import LiveRig
 from flapping_ros.rig.pacing import Pacer
 from flapping_ros.rig.sensor_noise import measured_forces
 from flapping_ros.rig.settings import SIM_PARAMETERS
+from flapping_ros.ros.markers import RigViz
 from flapping_ros.ros.parameter_services import ParameterServices, guarded
 from flapping_ros.ros.rig_graph import RigGraph, twin_message
 from flapping_ros.ros.runtime import (
@@ -181,6 +182,7 @@ class SimNode(Node):
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
         self._publish_parameters(self._rig.effective, self._rig.stamp_ns())
+        self._viz = RigViz(self, requested)   # markers and /tf at markers_rate_hz (executor)
         # (On the steady clock: with use_sim_time the node's ROS clock follows /clock, which
         # stands still while paused and does not exist with publish_clock false.)
         self.create_timer(GRAPH_CHECK_PERIOD, guarded(self, 'graph check', self._watch_graph),
@@ -482,6 +484,7 @@ class SimNode(Node):
             publisher.publish(message)
         if self._clock_pub is not None:
             self._clock_pub.publish(messages.clock)
+        self._viz.note(sample, settings, self._rig.resets)
 
     def _report(self, now):
         """(Under the lock.) What the diagnostics report now; opens a new window."""

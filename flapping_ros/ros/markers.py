@@ -1,0 +1,147 @@
+"""The rig's 3-D view: visualization_msgs/MarkerArray on ``markers`` and ``odom -> plate`` on /tf.
+
+:class:`RigViz` is hooked into the sim node with two calls: it is made once the node's
+publishers exist, and the pacing thread hands it each state it published (:meth:`RigViz.note`,
+one attribute store). A steady-clock timer of the node's executor, at ``markers_rate_hz``, turns
+the latest noted state into markers (:func:`flapping_ros.rig.markers.marker_scene`) and the
+transform (:mod:`flapping_ros.ros.tf_broadcast`), so none of it runs in the physics loop.
+
+Markers (all in the prefixed ``odom`` frame, stamped with the state's simulation time, namespace
+``flapping_rig``): id 0 the plate (CUBE), 1 lift (ARROW), 2 drag (ARROW), 3 the path trail
+(LINE_STRIP; DELETE while it has fewer than two points).
+"""
+from geometry_msgs.msg import Point
+from rclpy.clock import Clock as RosClock
+from rclpy.clock import ClockType
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from visualization_msgs.msg import Marker, MarkerArray
+
+from flapping_ros.rig.frames import ODOM_FRAME, PLATE_FRAME, frame_id
+from flapping_ros.rig.markers import PathTrail, marker_scene, plate_pose
+from flapping_ros.ros.tf_broadcast import TfBroadcaster, load_tf_message
+
+MARKERS_TOPIC = 'markers'
+MARKER_NAMESPACE = 'flapping_rig'
+PLATE_ID, LIFT_ID, DRAG_ID, TRAIL_ID = range(4)
+#: Markers: reliable, volatile, a few messages of history (a viewer wants the latest).
+MARKERS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+#: (r, g, b, a) of the plate, lift, drag and trail.
+COLOURS = {PLATE_ID: (0.55, 0.6, 0.7, 1.0), LIFT_ID: (0.1, 0.75, 0.2, 1.0),
+           DRAG_ID: (0.9, 0.2, 0.15, 1.0), TRAIL_ID: (0.95, 0.75, 0.1, 0.9)}
+_LIVE = ('markers_rate_hz', 'marker_force_scale', 'trail_strokes')
+
+
+def _set_point(point, xyz):
+    point.x, point.y, point.z = xyz
+
+
+def marker_array(scene, frame, array=None):
+    """A MarkerArray of a :class:`flapping_ros.rig.markers.MarkerScene` in ``frame``.
+
+    Parameters
+    ----------
+    scene : MarkerScene
+    frame : str
+        The fixed frame id (prefixed ``odom``).
+    array : MarkerArray, optional
+        A previous result to fill in place (its markers are reused).
+
+    Returns
+    -------
+    visualization_msgs.msg.MarkerArray
+        Four markers, ids PLATE_ID, LIFT_ID, DRAG_ID, TRAIL_ID, stamped with the scene's stamp.
+    """
+    if array is None:
+        array = MarkerArray(markers=[Marker() for _ in range(4)])
+        kinds = (Marker.CUBE, Marker.ARROW, Marker.ARROW, Marker.LINE_STRIP)
+        for marker_id, (marker, kind) in enumerate(zip(array.markers, kinds)):
+            marker.ns, marker.id, marker.type = MARKER_NAMESPACE, marker_id, kind
+            marker.color.r, marker.color.g, marker.color.b, marker.color.a = COLOURS[marker_id]
+            marker.pose.orientation.w = 1.0
+    sec, nanosec = divmod(int(scene.plate.stamp_ns), 1_000_000_000)
+    for marker in array.markers:
+        marker.header.frame_id = frame
+        marker.header.stamp.sec, marker.header.stamp.nanosec = sec, nanosec
+        marker.action = Marker.ADD
+    plate, lift, drag, trail = array.markers
+    _set_point(plate.pose.position, scene.plate.position)
+    o = plate.pose.orientation
+    o.x, o.y, o.z, o.w = scene.plate.orientation
+    _set_point(plate.scale, scene.plate_size)
+    for marker, arrow in ((lift, scene.lift), (drag, scene.drag)):
+        marker.points = [Point(x=arrow.start[0], y=arrow.start[1], z=arrow.start[2]),
+                         Point(x=arrow.end[0], y=arrow.end[1], z=arrow.end[2])]
+        _set_point(marker.scale, scene.arrow_size)
+    trail.points = [Point(x=x, y=y, z=z) for x, y, z in scene.trail]
+    trail.scale.x = scene.trail_width
+    if len(scene.trail) < 2:     # (a LINE_STRIP needs two points; remove the old one)
+        trail.action, trail.points = Marker.DELETE, []
+    return array
+
+
+class RigViz:
+    """Markers and TF of one sim node (see the module docstring).
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The sim node (its executor runs the timer).
+    settings : SimSettings
+        The start-up settings (frame_prefix, rig dimensions, the three marker parameters).
+    """
+
+    def __init__(self, node, settings):
+        self._node = node
+        prefix = settings['frame_prefix']
+        self._frame = frame_id(prefix, ODOM_FRAME)
+        self._live = {name: settings[name] for name in _LIVE}
+        self._trail = PathTrail(1e9 / settings['frequency'])
+        self._latest = None           # (sample, settings, resets) of the last published state
+        self._array = None
+        self._timer = None
+        self._publisher = node.create_publisher(MarkerArray, MARKERS_TOPIC, MARKERS_QOS)
+        message_type, reason = load_tf_message()
+        self.tf = (None if message_type is None else
+                   TfBroadcaster(node, message_type, self._frame, frame_id(prefix, PLATE_FRAME)))
+        if reason:
+            node.get_logger().info(reason)
+        node.add_post_set_parameters_callback(self._on_set)
+        self._restart_timer()
+
+    def note(self, sample, settings, resets):
+        """(Pacing thread.) The state just published, the settings in force, the reset count."""
+        self._latest = (sample, settings, resets)
+
+    def _on_set(self, parameters):
+        changed = {p.name: p.value for p in parameters if p.name in _LIVE}
+        if not changed:
+            return
+        self._live.update(changed)
+        if 'markers_rate_hz' in changed:
+            self._restart_timer()
+
+    def _restart_timer(self):
+        if self._timer is not None:
+            self._node.destroy_timer(self._timer)
+            self._timer = None
+        rate = self._live['markers_rate_hz']
+        if rate > 0:   # (steady clock: the ROS clock may follow /clock, which can stand still)
+            self._timer = self._node.create_timer(
+                1.0 / rate, self.send, clock=RosClock(clock_type=ClockType.STEADY_TIME))
+
+    def send(self):
+        """Publish the markers and the transform of the latest published state (timer)."""
+        latest = self._latest
+        if latest is None:
+            return
+        sample, settings, resets = latest
+        trail = self._trail
+        trail.add(sample.stamp_ns, plate_pose(sample).position, int(self._live['trail_strokes']),
+                  resets)
+        scene = marker_scene(sample, settings, trail, self._live['marker_force_scale'])
+        self._array = marker_array(scene, self._frame, self._array)
+        self._publisher.publish(self._array)
+        if self.tf is not None:
+            self.tf.send(scene.plate)
