@@ -25,9 +25,9 @@ PLATE_THICKNESS_PER_CHORD = 0.04
 ARROW_SHAFT_PER_CHORD, ARROW_HEAD_PER_CHORD, ARROW_HEAD_LENGTH_PER_CHORD = 0.08, 0.2, 0.3
 #: Line width of the trail, per chord [-].
 TRAIL_WIDTH_PER_CHORD = 0.05
-#: Most points a trail keeps: beyond this many per window, points closer in time than
-#: window / MAX_TRAIL_POINTS to the previous one are not added (the trail still covers the
-#: whole window, more coarsely).
+#: Most points a trail keeps (+ 2): a point closer in time than window / MAX_TRAIL_POINTS to
+#: the one before it is replaced by the next (the trail still covers the whole window, more
+#: coarsely, and ends at the newest state).
 MAX_TRAIL_POINTS = 5000
 
 
@@ -127,12 +127,15 @@ class PathTrail:
             return
         if points and stamp_ns <= points[-1][0]:
             return
-        if len(points) >= 2 and stamp_ns - points[-2][0] < window / MAX_TRAIL_POINTS:
-            points.pop()   # (too close: it replaces the newest, so the trail ends at the state)
+        if len(points) >= 2 and points[-1][0] - points[-2][0] < window / MAX_TRAIL_POINTS:
+            points.pop()   # (the newest is too close to the one before: the new one replaces it)
         points.append((int(stamp_ns), tuple(position)))
         oldest = stamp_ns - window
         while points and points[0][0] < oldest:
             points.popleft()
+
+    def __len__(self):
+        return len(self._points)
 
     @property
     def stamps_ns(self):
