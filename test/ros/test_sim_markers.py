@@ -132,8 +132,13 @@ def test_markers_follow_odom_the_wrenches_and_the_last_strokes(launch, marker_pr
     p = marker_probe()
     rig = start_rig(launch, *RIG)
     p.wait_ready()
-    p.wait_until(lambda: p.markers and ns_of(p.markers[-1].markers[0].header.stamp)
-                 > (STROKES + 1.5) * SECOND, 40, f'markers past {STROKES + 1.5} strokes')
+    p.wait_markers(1)
+
+    def span():   # simulated time covered by the arrays received [s]
+        return ns_of(p.markers[-1].markers[0].header.stamp) - ns_of(
+            p.markers[0].markers[0].header.stamp)
+    p.wait_until(lambda: span() > (STROKES + 0.5) * SECOND, 40,
+                 f'markers over {STROKES + 0.5} strokes')
     first = list(p.markers)
     p.wait_streams(ns_of(first[-1].markers[0].header.stamp))
     odom, _ = p.by_stamp()
