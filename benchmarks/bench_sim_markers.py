@@ -9,11 +9,13 @@ node's CPU share (utime + stime from /proc/<pid>/stat over the window) and the o
 received. Printed: every window, then the ratios on/off of the means (CPU, rate), and their
 spread over the pairs.
 
-    python benchmarks/bench_sim_markers.py [--seconds 5] [--pairs 3] [--rate 30] [--domain 151]
+    python benchmarks/bench_sim_markers.py [--seconds 4] [--pairs 6] [--rate 30] [--domain N]
 """
 import argparse
 import importlib.util
+import math
 import os
+import random
 import statistics
 import subprocess
 import sys
@@ -21,14 +23,22 @@ import tempfile
 import threading
 import time
 
+import numpy as np
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
 from rclpy.signals import SignalHandlerOptions
 from visualization_msgs.msg import MarkerArray
+
+from flapping_ros.rig.engine import LiveRig
+from flapping_ros.rig.markers import PathTrail, marker_scene, plate_pose
+from flapping_ros.rig.settings import SimSettings
+from flapping_ros.ros.markers import TRAIL_ID, TRAIL_RATE_HZ, marker_array
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 CONFIG = os.path.join(os.path.dirname(HERE), 'config', 'sim.yaml')
@@ -51,9 +61,12 @@ class Viewer:
                    signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node('bench_markers_viewer', context=self.context)
         self.odom = self.markers = 0
+        self.arrivals = []
         qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         self.node.create_subscription(Odometry, 'odom', self._on_odom, qos, raw=True)
-        self.node.create_subscription(MarkerArray, 'markers', self._on_markers, 10)
+        self.node.create_subscription(MarkerArray, 'markers', self._on_markers, 10, raw=True)
+        self.reports = []    # (monotonic time, achieved_publish_rate_hz) from the rig itself
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
         self.params = AsyncParameterClient(self.node, '/flapping_sim')
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -62,6 +75,14 @@ class Viewer:
 
     def _on_odom(self, _message):
         self.odom += 1
+        self.arrivals.append(time.monotonic())
+
+    def _on_diagnostics(self, message):
+        for status in message.status:
+            values = {kv.key: kv.value for kv in status.values}
+            if status.hardware_id == '/flapping_sim' and 'achieved_publish_rate_hz' in values:
+                self.reports.append((time.monotonic(),
+                                     float(values['achieved_publish_rate_hz'])))
 
     def _on_markers(self, _message):
         self.markers += 1
@@ -87,24 +108,53 @@ class Viewer:
         self.context.try_shutdown()
 
 
+def build_cost(rate, real_time_factor=1.0, repeats=120):
+    """Mean wall time to build and serialise one MarkerArray in this process [s], the trail in
+    every k-th (as the rig sends them), and the trail length, for the default settings at
+    ``real_time_factor`` (trail_strokes x rate / real_time_factor points, at most
+    MAX_TRAIL_POINTS + 2)."""
+    settings = SimSettings()
+    rig, trail = LiveRig(settings), PathTrail(1e9 / settings['frequency'])
+    steps = max(1, round(settings.steps_per_period * real_time_factor / rate))
+    for _ in range(int(settings['trail_strokes'] * rate / real_time_factor) + 5):
+        rig.advance(steps)
+        sample = rig.sample()
+        trail.add(sample.stamp_ns, plate_pose(sample).position, int(settings['trail_strokes']))
+    array, every = None, max(1, round(rate / TRAIL_RATE_HZ))
+    started = time.perf_counter()
+    for k in range(repeats):      # (as RigViz.send: the trail in every `every`-th array)
+        with_trail = k % every == 0
+        scene = marker_scene(sample, settings, trail, settings['marker_force_scale'])
+        array = marker_array(scene, 'odom', array, with_trail)
+        serialize_message(array if with_trail else MarkerArray(markers=array.markers[:TRAIL_ID]))
+    return (time.perf_counter() - started) / repeats, len(trail)
+
+
 def window(viewer, pid, seconds):
-    """(node CPU share of one core, odom rate [Hz], markers rate [Hz]) over ``seconds``."""
-    odom0, markers0 = viewer.odom, viewer.markers
+    """Over ``seconds``: (node CPU share of one core, the rig's own publish rate [Hz] (mean of
+    its diagnostics' achieved_publish_rate_hz in the window), odom rate received [Hz], markers
+    rate received [Hz], p99 of the odom inter-arrival jitter |gap - 1 ms| here [ms])."""
+    odom0, markers0, arrivals0 = viewer.odom, viewer.markers, len(viewer.arrivals)
     cpu0, wall0 = cpu_seconds(pid), time.monotonic()
     time.sleep(seconds)
     cpu1, wall1 = cpu_seconds(pid), time.monotonic()
     elapsed = wall1 - wall0
-    return ((cpu1 - cpu0) / elapsed, (viewer.odom - odom0) / elapsed,
-            (viewer.markers - markers0) / elapsed)
+    gaps = np.diff(viewer.arrivals[arrivals0:])
+    jitter = float(np.percentile(np.abs(gaps - 1e-3), 99) * 1e3) if gaps.size else math.nan
+    own = [rate for at, rate in list(viewer.reports) if wall0 + 0.5 < at <= wall1]
+    return ((cpu1 - cpu0) / elapsed, statistics.fmean(own) if own else math.nan,
+            (viewer.odom - odom0) / elapsed, (viewer.markers - markers0) / elapsed, jitter)
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
-    parser.add_argument('--seconds', type=float, default=5.0, help='per window [s] (default 5)')
-    parser.add_argument('--pairs', type=int, default=3, help='off/on pairs (default 3)')
+    parser.add_argument('--seconds', type=float, default=4.0, help='per window [s] (default 4)')
+    parser.add_argument('--pairs', type=int, default=6, help='off/on pairs (default 6)')
     parser.add_argument('--rate', type=float, default=30.0,
                         help='markers_rate_hz when on (default 30, the default of the rig)')
-    parser.add_argument('--domain', type=int, default=151, help='ROS_DOMAIN_ID (default 151)')
+    parser.add_argument('--domain', type=int, default=random.randrange(160, 230),
+                        help='ROS_DOMAIN_ID (default: a random one in 160..229, so that other '
+                        'runs on the machine are not met)')
     args = parser.parse_args(argv)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     tf = importlib.util.find_spec('tf2_msgs') is not None
@@ -112,6 +162,12 @@ def main(argv=None):
           f'{"on too" if tf else "off (tf2_msgs not importable)"}; off = markers_rate_hz 0; '
           f'{args.pairs} pairs of {args.seconds:g} s windows; {os.cpu_count()} cores, load '
           f'average {os.getloadavg()[0]:.2f}', flush=True)
+    for rtf, what in ((1.0, 'real time'), (0.01, 'RTF 0.01, the longest trail')):
+        cost, points = build_cost(args.rate, rtf)
+        print(f'in this process, {what}: one MarkerArray (trail of {points} points in every '
+              f'{max(1, round(args.rate / TRAIL_RATE_HZ))}th) built and serialised in '
+              f'{cost * 1e6:.0f} us on average = {cost * args.rate * 100:.2f} % of one core at '
+              f'{args.rate:g} Hz', flush=True)
     env = dict(os.environ, ROS_DOMAIN_ID=str(args.domain), PYTHONUNBUFFERED='1')
     sim = os.path.join(os.path.dirname(sys.executable), 'flapping-ros')
     viewer = Viewer(args.domain)
@@ -127,10 +183,11 @@ def main(argv=None):
             for mode, rate in (('off', 0.0), ('on', args.rate)):
                 viewer.set(markers_rate_hz=rate)
                 time.sleep(0.5)                               # settle after the change
-                cpu, odom_hz, markers_hz = window(viewer, node.pid, args.seconds)
-                rows[mode].append((cpu, odom_hz))
+                cpu, rate, odom_hz, markers_hz, jitter = window(viewer, node.pid, args.seconds)
+                rows[mode].append((cpu, rate, jitter))
                 print(f'  pair {pair + 1} {mode:>3}: node CPU {cpu * 100:5.1f} % of one core, '
-                      f'odom {odom_hz:7.1f} Hz, markers {markers_hz:5.1f} Hz; load average '
+                      f'publish rate {rate:7.1f} Hz (received here: odom {odom_hz:7.1f} Hz, '
+                      f'jitter p99 {jitter:.2f} ms; markers {markers_hz:4.1f} Hz); load average '
                       f'{os.getloadavg()[0]:.2f}', flush=True)
     finally:
         node.terminate()
@@ -151,12 +208,16 @@ def main(argv=None):
     pair_cpu = [on[0] / off[0] for off, on in zip(rows['off'], rows['on'])]
     pair_rate = [on[1] / off[1] for off, on in zip(rows['off'], rows['on'])]
     print(f'ratio on/off (means): node CPU {cpu_ratio:.3f} ({mean["off"][0] * 100:.1f} % -> '
-          f'{mean["on"][0] * 100:.1f} %), odom rate {rate_ratio:.4f} ({mean["off"][1]:.1f} -> '
-          f'{mean["on"][1]:.1f} Hz)')
-    print(f'  per pair: CPU {", ".join(f"{r:.3f}" for r in pair_cpu)}; rate '
-          f'{", ".join(f"{r:.4f}" for r in pair_rate)}')
+          f'{mean["on"][0] * 100:.1f} %), publish rate {rate_ratio:.4f} ({mean["off"][1]:.1f} '
+          f'-> {mean["on"][1]:.1f} Hz)')
+    print(f'  per pair: CPU {", ".join(f"{r:.3f}" for r in pair_cpu)} (median '
+          f'{statistics.median(pair_cpu):.3f}); publish rate '
+          f'{", ".join(f"{r:.4f}" for r in pair_rate)} (median {statistics.median(pair_rate):.4f})')
+    print(f'  odom inter-arrival jitter p99 received here (mean of windows): off '
+          f'{mean["off"][2]:.2f} ms, on {mean["on"][2]:.2f} ms')
     within = abs(cpu_ratio - 1) <= 0.10 and abs(rate_ratio - 1) <= 0.10
-    print(f'  within 10 %: {"yes" if within else "NO"} (machine shared: see the spread)')
+    print(f'  within 10 %: {"yes" if within else "NO"} (on a shared machine: see the spread '
+          'of the pairs, and repeat)')
     return 0
 
 

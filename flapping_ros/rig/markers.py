@@ -27,8 +27,10 @@ ARROW_SHAFT_PER_CHORD, ARROW_HEAD_PER_CHORD, ARROW_HEAD_LENGTH_PER_CHORD = 0.08,
 TRAIL_WIDTH_PER_CHORD = 0.05
 #: Most points a trail keeps (+ 2): a point closer in time than window / MAX_TRAIL_POINTS to
 #: the one before it is replaced by the next (the trail still covers the whole window, more
-#: coarsely, and ends at the newest state).
-MAX_TRAIL_POINTS = 5000
+#: coarsely, and ends at the newest state). Serialising a Point costs rclpy a few us, and the
+#: whole trail goes out with every MarkerArray: this bounds its cost at a slow real-time factor.
+#: (The default, 3 strokes at 30 Hz in real time, is 90 points.)
+MAX_TRAIL_POINTS = 300
 
 
 @dataclasses.dataclass(frozen=True)

@@ -8,7 +8,10 @@ transform (:mod:`flapping_ros.ros.tf_broadcast`), so none of it runs in the phys
 
 Markers (all in the prefixed ``odom`` frame, stamped with the state's simulation time, namespace
 ``flapping_rig``): id 0 the plate (CUBE), 1 lift (ARROW), 2 drag (ARROW), 3 the path trail
-(LINE_STRIP; DELETE while it has fewer than two points).
+(LINE_STRIP; DELETE while it has fewer than two points). The trail gains a point with every
+array but is sent only in every k-th, k = round(markers_rate_hz / TRAIL_RATE_HZ) (at least 1;
+6 at 30 Hz): it is the costly part (rclpy serialises each point), it changes slowly, and
+viewers (RViz, Foxglove) keep a marker until one of the same namespace and id replaces it.
 """
 from geometry_msgs.msg import Point
 from rclpy.clock import Clock as RosClock
@@ -23,6 +26,8 @@ from flapping_ros.ros.tf_broadcast import TfBroadcaster, load_tf_message
 MARKERS_TOPIC = 'markers'
 MARKER_NAMESPACE = 'flapping_rig'
 PLATE_ID, LIFT_ID, DRAG_ID, TRAIL_ID = range(4)
+#: About how often the trail is re-sent [Hz] (see the module docstring).
+TRAIL_RATE_HZ = 5.0
 #: Markers: reliable, volatile, a few messages of history (a viewer wants the latest).
 MARKERS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5,
                          reliability=ReliabilityPolicy.RELIABLE,
@@ -37,7 +42,7 @@ def _set_point(point, xyz):
     point.x, point.y, point.z = xyz
 
 
-def marker_array(scene, frame, array=None):
+def marker_array(scene, frame, array=None, with_trail=True):
     """A MarkerArray of a :class:`flapping_ros.rig.markers.MarkerScene` in ``frame``.
 
     Parameters
@@ -47,6 +52,8 @@ def marker_array(scene, frame, array=None):
         The fixed frame id (prefixed ``odom``).
     array : MarkerArray, optional
         A previous result to fill in place (its markers are reused).
+    with_trail : bool
+        False: the trail marker (the last) is left as it was (not to be sent).
 
     Returns
     -------
@@ -61,7 +68,7 @@ def marker_array(scene, frame, array=None):
             marker.color.r, marker.color.g, marker.color.b, marker.color.a = COLOURS[marker_id]
             marker.pose.orientation.w = 1.0
     sec, nanosec = divmod(int(scene.plate.stamp_ns), 1_000_000_000)
-    for marker in array.markers:
+    for marker in array.markers[:None if with_trail else TRAIL_ID]:
         marker.header.frame_id = frame
         marker.header.stamp.sec, marker.header.stamp.nanosec = sec, nanosec
         marker.action = Marker.ADD
@@ -74,10 +81,11 @@ def marker_array(scene, frame, array=None):
         marker.points = [Point(x=arrow.start[0], y=arrow.start[1], z=arrow.start[2]),
                          Point(x=arrow.end[0], y=arrow.end[1], z=arrow.end[2])]
         _set_point(marker.scale, scene.arrow_size)
-    trail.points = [Point(x=x, y=y, z=z) for x, y, z in scene.trail]
-    trail.scale.x = scene.trail_width
-    if len(scene.trail) < 2:     # (a LINE_STRIP needs two points; remove the old one)
-        trail.action, trail.points = Marker.DELETE, []
+    if with_trail:
+        trail.points = [Point(x=x, y=y, z=z) for x, y, z in scene.trail]
+        trail.scale.x = scene.trail_width
+        if len(scene.trail) < 2:     # (a LINE_STRIP needs two points; remove the old one)
+            trail.action, trail.points = Marker.DELETE, []
     return array
 
 
@@ -100,6 +108,7 @@ class RigViz:
         self._trail = PathTrail(1e9 / settings['frequency'])
         self._latest = None           # (sample, settings, resets) of the last published state
         self._array = None
+        self._sends = 0
         self._timer = None
         self._publisher = node.create_publisher(MarkerArray, MARKERS_TOPIC, MARKERS_QOS)
         message_type, reason = load_tf_message()
@@ -141,7 +150,11 @@ class RigViz:
         trail.add(sample.stamp_ns, plate_pose(sample).position, int(self._live['trail_strokes']),
                   resets)
         scene = marker_scene(sample, settings, trail, self._live['marker_force_scale'])
-        self._array = marker_array(scene, self._frame, self._array)
-        self._publisher.publish(self._array)
+        every = max(1, round(self._live['markers_rate_hz'] / TRAIL_RATE_HZ))
+        with_trail = self._sends % every == 0
+        self._sends += 1
+        self._array = marker_array(scene, self._frame, self._array, with_trail)
+        self._publisher.publish(self._array if with_trail else
+                                MarkerArray(markers=self._array.markers[:TRAIL_ID]))
         if self.tf is not None:
             self.tf.send(scene.plate)

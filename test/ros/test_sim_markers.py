@@ -106,7 +106,8 @@ def trail_stamps(array, odom_by_position):
 
 
 def check_trail(markers, probe, strokes):
-    """Each trail holds the plate's positions over exactly the last ``strokes`` strokes."""
+    """Each trail sent holds the plate's positions over exactly the last ``strokes`` strokes
+    (one per array sent, whether that array carried the trail or not)."""
     odom, _ = probe.by_stamp()
     by_position = {(x, 0.0, z): stamp for stamp, (x, z) in odom.items()}
     received = sorted({ns_of(a.markers[0].header.stamp) for a in probe.markers})
@@ -114,7 +115,7 @@ def check_trail(markers, probe, strokes):
     checked = 0
     for array in markers:
         stamp = ns_of(array.markers[0].header.stamp)
-        if stamp - window <= received[0]:
+        if len(array.markers) <= TRAIL_ID or stamp - window <= received[0]:
             continue                   # (the window reaches back before the first array seen)
         stamps = trail_stamps(array, by_position)   # (KeyError: a point that is not odom's)
         assert stamps == sorted(set(stamps)) and stamps[-1] == stamp
@@ -137,14 +138,16 @@ def test_markers_follow_odom_the_wrenches_and_the_last_strokes(launch, marker_pr
     def span():   # simulated time covered by the arrays received [s]
         return ns_of(p.markers[-1].markers[0].header.stamp) - ns_of(
             p.markers[0].markers[0].header.stamp)
-    p.wait_until(lambda: span() > (STROKES + 0.5) * SECOND, 40,
-                 f'markers over {STROKES + 0.5} strokes')
+    p.wait_until(lambda: span() > (STROKES + 2.5) * SECOND, 40,
+                 f'markers over {STROKES + 2.5} strokes')
     first = list(p.markers)
     p.wait_streams(ns_of(first[-1].markers[0].header.stamp))
     odom, _ = p.by_stamp()
     # The plate: a thin box with the rig's chord and span at odom's pose of the same stamp.
+    assert sum(len(a.markers) == 4 for a in first) >= len(first) // 4 - 1   # 20 Hz / 5 Hz
     for array in first:
-        assert [m.id for m in array.markers] == [PLATE_ID, LIFT_ID, DRAG_ID, TRAIL_ID]
+        assert [m.id for m in array.markers] in ([PLATE_ID, LIFT_ID, DRAG_ID],
+                                                 [PLATE_ID, LIFT_ID, DRAG_ID, TRAIL_ID])
         assert {m.header.frame_id for m in array.markers} == {'odom'}
         plate = array.markers[PLATE_ID]
         stamp = ns_of(plate.header.stamp)
@@ -203,11 +206,13 @@ def test_bad_marker_parameters_are_refused_and_live_ones_take_effect(launch, mar
     check_arrows(after, p, 0.2)
     # Live: a new arrow scale and a shorter trail at once (from the next array on).
     assert all(r.successful for r in p.set(marker_force_scale=0.5, trail_strokes=1))
-    newer = p.wait_markers(4)[1:]
+    newer = p.wait_markers(9)[1:]          # (20 Hz: the trail in every 4th)
     check_arrows(newer, p, 0.5)
     odom, _ = p.by_stamp()
     by_position = {(x, 0.0, z): s for s, (x, z) in odom.items()}
-    for array in newer:
+    trails = [array for array in newer if len(array.markers) > TRAIL_ID]
+    assert len(trails) >= 2
+    for array in trails:
         stamps = trail_stamps(array, by_position)
         assert stamps[-1] - stamps[0] <= SECOND and len(stamps) >= 2
     # markers_rate_hz 0: no more markers (while odom runs on), then back on.
