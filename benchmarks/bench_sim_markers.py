@@ -104,6 +104,7 @@ class Viewer:
 
     def close(self):
         self.executor.shutdown(timeout_sec=2)
+        self.thread.join(5)
         self.node.destroy_node()
         self.context.try_shutdown()
 
@@ -121,6 +122,7 @@ def build_cost(rate, real_time_factor=1.0, repeats=120):
         sample = rig.sample()
         trail.add(sample.stamp_ns, plate_pose(sample).position, int(settings['trail_strokes']))
     array, every = None, max(1, round(rate / TRAIL_RATE_HZ))
+    serialize_message(marker_array(marker_scene(sample, settings, trail, 0.05), 'odom'))  # warm
     started = time.perf_counter()
     for k in range(repeats):      # (as RigViz.send: the trail in every `every`-th array)
         with_trail = k % every == 0
