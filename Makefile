@@ -46,6 +46,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_stepper.py
 	$(BIN)/python benchmarks/bench_parameter_maps.py
 	$(BIN)/python benchmarks/bench_sim.py
+	$(BIN)/python benchmarks/bench_sim_markers.py
 	$(BIN)/python benchmarks/bench_record.py
 	$(BIN)/python benchmarks/bench_bag_read.py
 	$(BIN)/python benchmarks/bench_bag_write.py

@@ -67,6 +67,8 @@ def marker_array(scene, frame, array=None, with_trail=True):
             marker.ns, marker.id, marker.type = MARKER_NAMESPACE, marker_id, kind
             marker.color.r, marker.color.g, marker.color.b, marker.color.a = COLOURS[marker_id]
             marker.pose.orientation.w = 1.0
+        for marker in array.markers[LIFT_ID:TRAIL_ID]:
+            marker.points = [Point(), Point()]
     sec, nanosec = divmod(int(scene.plate.stamp_ns), 1_000_000_000)
     for marker in array.markers[:None if with_trail else TRAIL_ID]:
         marker.header.frame_id = frame
@@ -78,8 +80,8 @@ def marker_array(scene, frame, array=None, with_trail=True):
     o.x, o.y, o.z, o.w = scene.plate.orientation
     _set_point(plate.scale, scene.plate_size)
     for marker, arrow in ((lift, scene.lift), (drag, scene.drag)):
-        marker.points = [Point(x=arrow.start[0], y=arrow.start[1], z=arrow.start[2]),
-                         Point(x=arrow.end[0], y=arrow.end[1], z=arrow.end[2])]
+        _set_point(marker.points[0], arrow.start)
+        _set_point(marker.points[1], arrow.end)
         _set_point(marker.scale, scene.arrow_size)
     if with_trail:
         trail.points = [Point(x=x, y=y, z=z) for x, y, z in scene.trail]
