@@ -116,14 +116,16 @@ class RigViz:
         message_type, reason = load_tf_message()
         self.tf = (None if message_type is None else
                    TfBroadcaster(node, message_type, self._frame, frame_id(prefix, PLATE_FRAME)))
-        if reason:
-            node.get_logger().info(reason)
+        self._tf_off = reason     # said once, with the first state (after "rig ready")
         node.add_post_set_parameters_callback(self._on_set)
         self._restart_timer()
 
     def note(self, sample, settings, resets):
         """(Pacing thread.) The state just published, the settings in force, the reset count."""
         self._latest = (sample, settings, resets)
+        if self._tf_off:
+            reason, self._tf_off = self._tf_off, None
+            self._node.get_logger().info(reason)
 
     def _on_set(self, parameters):
         changed = {p.name: p.value for p in parameters if p.name in _LIVE}
