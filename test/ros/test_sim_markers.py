@@ -112,11 +112,12 @@ def check_trail(markers, probe, strokes):
     by_position = {(x, 0.0, z): stamp for stamp, (x, z) in odom.items()}
     received = sorted({ns_of(a.markers[0].header.stamp) for a in probe.markers})
     window = strokes * SECOND          # f = 1 Hz: one stroke per simulated second
+    seen_from = max(received[0], min(odom))
     checked = 0
     for array in markers:
         stamp = ns_of(array.markers[0].header.stamp)
-        if len(array.markers) <= TRAIL_ID or stamp - window <= received[0]:
-            continue                   # (the window reaches back before the first array seen)
+        if len(array.markers) <= TRAIL_ID or stamp - window <= seen_from:
+            continue            # (the window reaches back before the first array or odom seen)
         stamps = trail_stamps(array, by_position)   # (KeyError: a point that is not odom's)
         assert stamps == sorted(set(stamps)) and stamps[-1] == stamp
         assert stamps[0] >= stamp - window
@@ -204,7 +205,9 @@ def test_bad_marker_parameters_are_refused_and_live_ones_take_effect(launch, mar
     # The rig ran on, markers included, with the old values.
     after = p.wait_markers(3)
     check_arrows(after, p, 0.2)
-    # Live: a new arrow scale and a shorter trail at once (from the next array on).
+    # Live: a new arrow scale and a shorter trail at once (from the next array on). (First
+    # 1.5 strokes past the first odom received, so a 1-stroke trail lies within odom seen.)
+    p.wait_sim_time(p.odom[0][1] * 1e-9 + 1.5)
     assert all(r.successful for r in p.set(marker_force_scale=0.5, trail_strokes=1))
     newer = p.wait_markers(9)[1:]          # (20 Hz: the trail in every 4th)
     check_arrows(newer, p, 0.5)
