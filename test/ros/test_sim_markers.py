@@ -174,9 +174,13 @@ def test_markers_follow_odom_the_wrenches_and_the_last_strokes(launch, marker_pr
     assert (t.x, t.y, t.z) == pytest.approx((odom[stamp][0], 0.0, odom[stamp][1]), rel=1e-12,
                                             abs=1e-15)
     assert (transform.header.frame_id, transform.child_frame_id) == ('odom', 'plate')
-    if HAVE_TF2:       # (a ROS install only: not run in the project's venv)
+    if HAVE_TF2:       # (where tf2_msgs imports: not in the project's venv)
         p.wait_until(lambda: len(p.tf) >= 5, 10, 'transforms on /tf')
-        for message in list(p.tf):
+        sent_tf = list(p.tf)
+        p.wait_streams(max(ns_of(m.transforms[0].header.stamp) for m in sent_tf))
+        odom, _ = p.by_stamp()
+        assert TF_OFF_REASON not in rig.output
+        for message in sent_tf:
             (sent,) = message.transforms
             s = ns_of(sent.header.stamp)
             tr = sent.transform.translation
