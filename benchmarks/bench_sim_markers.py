@@ -115,18 +115,18 @@ def build_cost(rate, real_time_factor=1.0, repeats=120):
     ``real_time_factor`` (trail_strokes x rate / real_time_factor points, at most
     MAX_TRAIL_POINTS + 2)."""
     settings = SimSettings()
-    rig, trail = LiveRig(settings), PathTrail(1e9 / settings['frequency'])
+    rig, trail = LiveRig(settings), PathTrail(1e9 / settings.frequency)
     steps = max(1, round(settings.steps_per_period * real_time_factor / rate))
-    for _ in range(int(settings['trail_strokes'] * rate / real_time_factor) + 5):
+    for _ in range(int(settings.trail_strokes * rate / real_time_factor) + 5):
         rig.advance(steps)
         sample = rig.sample()
-        trail.add(sample.stamp_ns, plate_pose(sample).position, int(settings['trail_strokes']))
+        trail.add(sample.stamp_ns, plate_pose(sample).position, int(settings.trail_strokes))
     array, every = None, max(1, round(rate / TRAIL_RATE_HZ))
     serialize_message(marker_array(marker_scene(sample, settings, trail, 0.05), 'odom'))  # warm
     started = time.perf_counter()
     for k in range(repeats):      # (as RigViz.send: the trail in every `every`-th array)
         with_trail = k % every == 0
-        scene = marker_scene(sample, settings, trail, settings['marker_force_scale'])
+        scene = marker_scene(sample, settings, trail, settings.marker_force_scale)
         array = marker_array(scene, 'odom', array, with_trail)
         serialize_message(array if with_trail else MarkerArray(markers=array.markers[:TRAIL_ID]))
     return (time.perf_counter() - started) / repeats, len(trail)

@@ -74,11 +74,11 @@ class MarkerScene:
 
 
 def plate_pose(sample):
-    """The plate's pose of a :class:`flapping_ros.rig.engine.RigSample` (odom's pose).
+    """The plate's pose of a :class:`flapping_ros.rig.engine.PlateSample` (odom's pose).
 
     Parameters
     ----------
-    sample : RigSample
+    sample : PlateSample
         A state of the rig; ``position_m`` is (x, z) [m].
 
     Returns
@@ -155,7 +155,7 @@ def marker_scene(sample, settings, trail, force_scale):
 
     Parameters
     ----------
-    sample : RigSample
+    sample : PlateSample
         The state (its exact forces and step count).
     settings : SimSettings
         The settings in force at the state: the rig's chord and span [m] and the sensor model
@@ -170,11 +170,11 @@ def marker_scene(sample, settings, trail, force_scale):
     -------
     MarkerScene
     """
-    chord, span, scale = settings['chord'], settings['span'], force_scale
+    chord, span, scale = settings.chord, settings.span, force_scale
     pose = plate_pose(sample)
     lift, drag, _ = measured_forces(sample.lift_n, sample.drag_n, sample.steps,
-                                    settings['force_noise_std'], settings['force_bias'],
-                                    settings['noise_seed'])
+                                    settings.force_noise_std, settings.force_bias,
+                                    settings.noise_seed)
     return MarkerScene(
         plate=pose, plate_size=(chord, span, PLATE_THICKNESS_PER_CHORD * chord),
         lift=force_arrow(pose.position, lift, scale), drag=force_arrow(pose.position, drag, scale),

@@ -104,10 +104,10 @@ class RigViz:
 
     def __init__(self, node, settings):
         self._node = node
-        prefix = settings['frame_prefix']
+        prefix = settings.frame_prefix
         self._frame = frame_id(prefix, ODOM_FRAME)
-        self._live = {name: settings[name] for name in _LIVE}
-        self._trail = PathTrail(1e9 / settings['frequency'])
+        self._live = {name: settings.value(name) for name in _LIVE}
+        self._trail = PathTrail(1e9 / settings.frequency)
         self._latest = None           # (sample, settings, resets) of the last published state
         self._array = None
         self._sends = 0

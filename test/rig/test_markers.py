@@ -29,7 +29,7 @@ def _sample(settings, steps):
 
 
 def test_plate_box_has_the_true_chord_and_span_at_the_states_pose():
-    settings = SimSettings({'chord': 0.08, 'span': 0.3})
+    settings = SimSettings(chord=0.08, span=0.3)
     sample = _sample(settings, 1234)
     scene = marker_scene(sample, settings, PathTrail(SECOND), 0.1)
     assert scene.plate.stamp_ns == sample.stamp_ns == 1234 * SECOND // 1000
@@ -44,7 +44,7 @@ def test_plate_box_has_the_true_chord_and_span_at_the_states_pose():
 
 @pytest.mark.parametrize('std, bias', [(0.0, 0.0), (0.02, -0.01)])
 def test_arrows_are_the_published_wrenches_times_the_scale(std, bias):
-    settings = SimSettings({'force_noise_std': std, 'force_bias': bias, 'noise_seed': 7})
+    settings = SimSettings(force_noise_std=std, force_bias=bias, noise_seed=7)
     sample = _sample(settings, 777)
     z = np.random.default_rng([7, 777]).standard_normal(4)     # the sensor's draws (contract)
     lift = (sample.lift_n[0] + std * z[0] + bias, sample.lift_n[1] + std * z[1] + bias)
@@ -106,9 +106,9 @@ def test_marker_parameters_are_described_and_checked():
         spec = SIM_PARAMETERS[name]
         assert spec.description and spec.low <= spec.default <= spec.high and not spec.read_only
     s = SimSettings()
-    assert (s['markers_rate_hz'], s['marker_force_scale'], s['trail_strokes']) == (30.0, 0.05,
+    assert (s.markers_rate_hz, s.marker_force_scale, s.trail_strokes) == (30.0, 0.05,
                                                                                    3.0)
-    assert SimSettings().replace(markers_rate_hz=0, trail_strokes=0)['markers_rate_hz'] == 0.0
+    assert SimSettings().replace(markers_rate_hz=0, trail_strokes=0).markers_rate_hz == 0.0
     for name, value, words in (
             ('markers_rate_hz', -1.0, 'out of range [0, 100]'),
             ('markers_rate_hz', 1e3, 'out of range'), ('markers_rate_hz', math.nan, 'finite'),

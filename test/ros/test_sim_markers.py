@@ -165,9 +165,9 @@ def test_markers_follow_odom_the_wrenches_and_the_last_strokes(launch, marker_pr
     # TF: the transform of a state equals odom's pose at its stamp (the rig's state is
     # recomputed here: same settings, same fixed steps), and the rig's /tf where it exists.
     stamp = ns_of(first[-1].markers[0].header.stamp)
-    settings = SimSettings({'chord': CHORD, 'span': SPAN})
+    settings = SimSettings(chord=CHORD, span=SPAN)
     here = LiveRig(settings)
-    here.advance(round(stamp / (settings['dt'] * SECOND)))
+    here.advance(round(stamp / (settings.dt * SECOND)))
     transform = transform_stamped(plate_pose(here.sample()), 'odom', 'plate')
     assert ns_of(transform.header.stamp) == stamp
     t = transform.transform.translation
