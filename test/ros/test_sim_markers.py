@@ -71,6 +71,11 @@ class MarkerProbe(RigProbe):
         self.wait_streams(ns_of(arrays[-1].markers[0].header.stamp))
         return arrays
 
+    def seen_from(self):
+        """The first stamp from which odom and both wrenches were all received [ns] (each
+        subscription of this probe may have matched at a different moment)."""
+        return max(self.odom[0][1], self.wrench['lift'][0][1], self.wrench['drag'][0][1])
+
     def wait_streams(self, stamp, timeout=20.0):
         streams = (self.odom, self.wrench['lift'], self.wrench['drag'])
         self.wait_until(lambda: all(rows and rows[-1][1] >= stamp for rows in streams),
@@ -88,6 +93,8 @@ def marker_probe(ros_domain):
 def check_arrows(markers, probe, scale):
     """Every array's arrows: from the plate's centre along scale x the wrench at its stamp."""
     odom, forces = probe.by_stamp()
+    markers = [a for a in markers if ns_of(a.markers[0].header.stamp) >= probe.seen_from()]
+    assert len(markers) >= 2
     for array in markers:
         stamp = ns_of(array.markers[0].header.stamp)
         x, z = odom[stamp]
@@ -112,7 +119,7 @@ def check_trail(markers, probe, strokes):
     by_position = {(x, 0.0, z): stamp for stamp, (x, z) in odom.items()}
     received = sorted({ns_of(a.markers[0].header.stamp) for a in probe.markers})
     window = strokes * SECOND          # f = 1 Hz: one stroke per simulated second
-    seen_from = max(received[0], min(odom))
+    seen_from = max(received[0], probe.seen_from())
     checked = 0
     for array in markers:
         stamp = ns_of(array.markers[0].header.stamp)
@@ -144,6 +151,8 @@ def test_markers_follow_odom_the_wrenches_and_the_last_strokes(launch, marker_pr
     first = list(p.markers)
     p.wait_streams(ns_of(first[-1].markers[0].header.stamp))
     odom, _ = p.by_stamp()
+    first = [a for a in first if ns_of(a.markers[0].header.stamp) >= p.seen_from()]
+    assert len(first) >= 20
     # The plate: a thin box with the rig's chord and span at odom's pose of the same stamp.
     assert sum(len(a.markers) == 4 for a in first) >= len(first) // 4 - 1   # 20 Hz / 5 Hz
     for array in first:
@@ -176,7 +185,9 @@ def test_markers_follow_odom_the_wrenches_and_the_last_strokes(launch, marker_pr
     assert (transform.header.frame_id, transform.child_frame_id) == ('odom', 'plate')
     if HAVE_TF2:       # (where tf2_msgs imports: not in the project's venv)
         p.wait_until(lambda: len(p.tf) >= 5, 10, 'transforms on /tf')
-        sent_tf = list(p.tf)
+        sent_tf = [m for m in list(p.tf)
+                   if ns_of(m.transforms[0].header.stamp) >= p.odom[0][1]]
+        assert len(sent_tf) >= 3
         p.wait_streams(max(ns_of(m.transforms[0].header.stamp) for m in sent_tf))
         odom, _ = p.by_stamp()
         assert TF_OFF_REASON not in rig.output
