@@ -28,7 +28,7 @@ def test_terminal_strouhal_matches_terminal_states_batch():
     batch = ConstantsBatch(SAMPLES)
     for re_f in (3.0e2, 1.0e5):
         got = terminal_strouhal(1.0, 2.0, re_f, batch)
-        want = np.array([float(terminal_states_batch(1.0, 2.0, re_f, c).strouhal)
+        want = np.array([float(terminal_states_batch(1.0, 2.0, re_f, constants=c).strouhal)
                          for c in SAMPLES])
         assert np.isinf(got[2]) and np.isinf(want[2])   # ends stationary
         np.testing.assert_allclose(got, want, rtol=1e-10)
@@ -39,7 +39,7 @@ def test_lowest_folds_match_find_fold(folds):
     steps moved the fold by 4e-11): they agree to ~1e-9 (docs/calibration.md)."""
     assert folds.fallbacks == 0
     for c, re_f, speed in zip(SAMPLES, folds.re_f, folds.speed_at_stroke_start):
-        fold = find_fold(1.0, 1.0, c)
+        fold = find_fold(1.0, 1.0, constants=c)
         assert re_f == pytest.approx(fold.re_f, rel=1e-8)
         # R(v) is flat at the fold: the speed is known less well than the Re_f
         assert speed == pytest.approx(fold.speed_at_stroke_start, rel=1e-3)
