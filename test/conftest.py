@@ -1,19 +1,17 @@
-"""Shared test set-up: DDS kept on this machine, unique ROS domains, managed child processes."""
-import itertools
+"""Fixtures shared by the tests; the helpers they use live in ``test/helpers/``.
+
+Importing this file sets the environment every test and every process they start inherits:
+DDS kept on this machine (loopback and shared memory), the Agg backend, the venv on
+AMENT_PREFIX_PATH.
+"""
 import os
-import random
-import re
-import signal
 import subprocess
 import sys
-import threading
-import time
 
 import pytest
+from helpers.live_recording import record_live_run
+from helpers.processes import FASTDDS_PROFILE, REPO, ManagedProcess, child_env, next_domain_id
 
-REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-#: The Fast DDS profile every process of the tests uses: shared memory and UDP on 127.0.0.1.
-FASTDDS_PROFILE = os.path.join(REPO, 'config', 'fastdds_localhost.xml')
 assert os.path.isfile(FASTDDS_PROFILE), f'missing {FASTDDS_PROFILE}'
 
 # Everything the tests start (and rclpy in this process) keeps DDS on loopback / shared memory.
@@ -25,107 +23,6 @@ if _venv not in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
     os.environ['AMENT_PREFIX_PATH'] = os.pathsep.join(
         p for p in (_venv, os.environ.get('AMENT_PREFIX_PATH')) if p)
 
-# Domain ids 1..100, starting at a random offset so that concurrent runs rarely collide.
-_domains = itertools.count(random.Random(os.getpid()).randrange(100))
-
-
-def wait_until(predicate, timeout, what):
-    """Poll ``predicate`` every 10 ms until it is true; fail the test after ``timeout`` s."""
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        if time.monotonic() > deadline:
-            pytest.fail(f'timed out after {timeout} s waiting for {what}')
-        time.sleep(0.01)
-
-
-def with_process_tails(error, processes, lines=15):
-    """``error`` (an AssertionError) re-raised with the last output lines of ``processes``."""
-    tails = '\n'.join(f'--- {" ".join(p.cmd[:3])}:\n' + '\n'.join(p.lines[-lines:])
-                      for p in processes)
-    return AssertionError(f'{error}\n{tails}')
-
-
-def next_domain_id():
-    """A ROS_DOMAIN_ID for one test, not used by any other test of this run."""
-    return 1 + next(_domains) % 100
-
-
-class ManagedProcess:
-    """A child process whose combined output is collected line by line, for event waits."""
-
-    def __init__(self, cmd, env, cwd=None):
-        self.cmd = cmd
-        self.proc = subprocess.Popen(cmd, env=env, cwd=cwd, stdout=subprocess.PIPE,
-                                     stderr=subprocess.STDOUT, text=True,
-                                     start_new_session=True)
-        self.pid = self.proc.pid
-        self.lines = []
-        self._cond = threading.Condition()
-        self._reader = threading.Thread(target=self._read, daemon=True)
-        self._reader.start()
-
-    def _read(self):
-        for line in self.proc.stdout:
-            with self._cond:
-                self.lines.append(line.rstrip('\n'))
-                self._cond.notify_all()
-        with self._cond:
-            self._cond.notify_all()
-
-    @property
-    def output(self):
-        with self._cond:
-            return '\n'.join(self.lines)
-
-    def wait_for(self, pattern, timeout=20.0):
-        """Block until a line matches ``pattern`` (regex); returns the match or fails the test."""
-        regex = re.compile(pattern)
-        deadline = time.monotonic() + timeout
-        seen = 0
-        with self._cond:
-            while True:
-                for line in self.lines[seen:]:
-                    match = regex.search(line)
-                    if match:
-                        return match
-                seen = len(self.lines)
-                remaining = deadline - time.monotonic()
-                if remaining <= 0 or (self.proc.poll() is not None and not self._reader.is_alive()):
-                    pytest.fail(f'{pattern!r} not seen from {self.cmd} within {timeout}s; '
-                                f'output:\n{chr(10).join(self.lines[-40:])}')
-                self._cond.wait(min(remaining, 0.5))
-
-    def signal(self, sig):
-        if self.proc.poll() is None:
-            os.kill(self.pid, sig)
-
-    def wait(self, timeout):
-        """Wait for exit; returns the exit code (fails the test on timeout)."""
-        try:
-            code = self.proc.wait(timeout)
-        except subprocess.TimeoutExpired:
-            pytest.fail(f'{self.cmd} did not exit within {timeout}s')
-        self._reader.join(timeout=5)
-        return code
-
-    def kill(self):
-        """Terminate the process (and its process group) by pid, escalating to SIGKILL."""
-        if self.proc.poll() is None:
-            try:
-                os.killpg(self.pid, signal.SIGTERM)
-            except ProcessLookupError:
-                pass
-            try:
-                self.proc.wait(5)
-            except subprocess.TimeoutExpired:
-                os.killpg(self.pid, signal.SIGKILL)
-                self.proc.wait(5)
-        else:
-            try:  # children left in the group
-                os.killpg(self.pid, signal.SIGKILL)
-            except (ProcessLookupError, PermissionError):
-                pass
-
 
 @pytest.fixture
 def ros_domain():
@@ -136,13 +33,7 @@ def ros_domain():
 @pytest.fixture
 def ros_env(ros_domain):
     """Environment for child ROS processes: unique domain, DDS on localhost, unbuffered."""
-    env = dict(os.environ)
-    env['ROS_DOMAIN_ID'] = str(ros_domain)
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env['FASTRTPS_DEFAULT_PROFILES_FILE'] = FASTDDS_PROFILE
-    env['PYTHONUNBUFFERED'] = '1'
-    env['RCUTILS_LOGGING_BUFFERED_STREAM'] = '0'
-    return env
+    return child_env(ros_domain)
 
 
 @pytest.fixture
@@ -160,9 +51,16 @@ def launch(ros_env):
         process.kill()
 
 
-def venv_bin(name):
-    """Path of a console script installed next to this Python (the project's venv)."""
-    return os.path.join(os.path.dirname(sys.executable), name)
+@pytest.fixture(scope='session')
+def live_run(tmp_path_factory):
+    """The live rig and two recorders, run once per session (``helpers.live_recording``).
+
+    A dict: ``root``, ``full`` and ``killed`` (bag directories, pathlib.Path), ``kill_ns``
+    (wall time of the SIGKILL of recorder K, ns), ``recorder`` and ``sim`` (their output).
+    Used by test/ros/test_record_live.py, test/ros/test_replay_live.py and
+    test/bag/test_bag_salvage.py; a failure of the run fails each of them with its reason.
+    """
+    return record_live_run(tmp_path_factory.mktemp('live'))
 
 
 @pytest.fixture(scope='session')
@@ -189,15 +87,3 @@ def colcon_install(tmp_path_factory):
                             capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, f'colcon build failed:\n{result.stdout}\n{result.stderr}'
     return ws / 'install' / 'flapping_ros'
-
-
-def installed_env(prefix, base_env):
-    """Environment of a shell that sourced the colcon install (prefix paths prepended)."""
-    env = dict(base_env)
-    env['AMENT_PREFIX_PATH'] = os.pathsep.join(
-        p for p in (str(prefix), base_env.get('AMENT_PREFIX_PATH')) if p)
-    version = f'python{sys.version_info.major}.{sys.version_info.minor}'
-    site = prefix / 'lib' / version / 'site-packages'
-    env['PYTHONPATH'] = os.pathsep.join(p for p in (str(site), base_env.get('PYTHONPATH')) if p)
-    env['PATH'] = os.pathsep.join((os.path.dirname(sys.executable), base_env.get('PATH', '')))
-    return env

@@ -11,9 +11,8 @@ import json
 import math
 import os
 
-import bag_damage
 import pytest
-import rig_live
+from helpers import bag_damage
 
 from flapping_ros.bag.format import BagReader
 from flapping_ros.cli import main as cli
@@ -140,11 +139,6 @@ def test_every_chunk_damaged_is_refused_by_replay(intact, tmp_path, capsys):
 
 
 # -- the live rig's recording ---------------------------------------------------------------
-@pytest.fixture(scope='module')
-def live_run(tmp_path_factory):
-    return rig_live.live_run(tmp_path_factory)
-
-
 def _no_parameter_events(chunk, parameters_channel):
     return all(m[0] != parameters_channel for m in chunk.messages)
 
@@ -199,10 +193,10 @@ def test_intact_bag_has_a_clean_bill(intact):
 
 
 def test_a_lost_parameter_change_is_said(tmp_path, capsys):
-    import rig_recording
+    from helpers import synthetic_bags
     from mcap.reader import make_reader
 
-    writer, _, _, _ = rig_recording.write_synthetic_bag(
+    writer, _, _, _ = synthetic_bags.write_synthetic_bag(
         tmp_path / 'rig', [(10.0, 0.0, 10.0), (300.0, 10.0, 12.0)])
     with open(writer.path, 'rb') as stream:
         (parameters,) = [c.id for c in make_reader(stream).get_summary().channels.values()

@@ -8,10 +8,10 @@ the intact original as the `mcap` library reads it. The input is hashed before a
 import hashlib
 import re
 
-import bag_damage
 import pytest
 import yaml
-from rig_recording import RELIABLE
+from helpers import bag_damage
+from helpers.synthetic_bags import RELIABLE
 
 from flapping_ros.bag.format import BagReader, _dump_yaml
 from flapping_ros.cli import main as cli
@@ -233,13 +233,12 @@ def test_repair_on_a_full_disk_leaves_nothing_half_written(intact, tmp_path, cap
 
 
 def test_repair_of_the_live_recorder_killed_by_sigkill_opens_in_rosbags(tmp_path, capsys,
-                                                                        tmp_path_factory):
+                                                                        live_run):
     # The acceptance case: the recorder SIGKILLed half way through the live rig run.
-    import rig_live
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
 
-    killed = rig_live.live_run(tmp_path_factory)['killed']
+    killed = live_run['killed']
     assert not (killed / 'metadata.yaml').exists()
     before = _digest(killed)
     code, out, err = _run(capsys, 'repair', killed, '-o', tmp_path / 'fixed')

@@ -4,7 +4,7 @@ import math
 import subprocess
 
 import pytest
-from conftest import venv_bin
+from helpers.processes import venv_bin
 
 from flapping_ros.model.constants import PAPER, AeroConstants
 from flapping_ros.model.return_map import flight_branches, terminal_state, terminal_states_batch

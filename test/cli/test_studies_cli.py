@@ -6,7 +6,7 @@ import subprocess
 import numpy as np
 import paper_reference as ref
 import pytest
-from conftest import venv_bin
+from helpers.processes import venv_bin
 
 from flapping_ros.cli import main as cli
 from flapping_ros.model.constants import PAPER, AeroConstants

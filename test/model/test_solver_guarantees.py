@@ -16,7 +16,7 @@ import warnings
 import numpy as np
 import paper_reference as ref
 import pytest
-from conftest import venv_bin
+from helpers.processes import venv_bin
 from scipy.integrate import solve_ivp
 
 from flapping_ros.model.constants import AeroConstants

@@ -3,7 +3,7 @@ import os
 import subprocess
 import sys
 
-from conftest import installed_env
+from helpers.processes import installed_env
 
 EXECUTABLES = ('sim', 'record', 'replay', 'analyze', 'flapping-ros')
 

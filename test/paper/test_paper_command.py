@@ -5,7 +5,7 @@ import os
 import subprocess
 
 import pytest
-from conftest import venv_bin
+from helpers.processes import venv_bin
 from matplotlib import image
 
 FIGURE_FILES = ('fig2_coefficients.png', 'fig3_dynamics.png', 'fig4_parameter_maps.png',

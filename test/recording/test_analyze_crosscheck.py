@@ -10,9 +10,9 @@ stroke start (St within 1 %), the Floquet tau' (within 2 %), the driver's count 
 (exact). A row may instead say why it has no number (undersampled, not settled, no linear
 regime); the draw as a whole must answer enough rows that the check is not empty.
 """
-import inprocess_rig as ip
 import numpy as np
 import pytest
+from helpers import inprocess_rig as ip
 
 from flapping_ros.model.return_map import terminal_state
 from flapping_ros.model.stability import tau_prime

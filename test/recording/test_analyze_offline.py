@@ -1,6 +1,7 @@
 """``flapping-ros analyze`` on synthetic bags (no ROS graph) and on every kind of bad input.
 
-The synthetic recording is integrated with scipy's solve_ivp at rtol 1e-10 (rig_recording), so
+The synthetic recording is integrated with scipy's solve_ivp at rtol 1e-10
+(helpers/synthetic_bags.py), so
 the St and tau' the analysis extracts from it are compared with the model's return map and
 Floquet exponent, computed independently of that data.
 """
@@ -9,7 +10,7 @@ import struct
 
 import numpy as np
 import pytest
-import rig_recording
+from helpers import synthetic_bags
 
 from flapping_ros.cli import main as cli
 from flapping_ros.model.return_map import terminal_state
@@ -22,7 +23,7 @@ SCHEDULE = [(10.0, 0.0, 20.0), (1e4, 20.0, 100.0), (300.0, 100.0, 150.0)]
 @pytest.fixture(scope='module')
 def synthetic_bag(tmp_path_factory):
     path = tmp_path_factory.mktemp('analyze') / 'synthetic'
-    rig_recording.write_synthetic_bag(path, SCHEDULE)
+    synthetic_bags.write_synthetic_bag(path, SCHEDULE)
     return path
 
 
@@ -52,7 +53,7 @@ def test_every_segment_and_its_st_and_tau(synthetic_bag):
 
 def test_reset_starts_a_new_segment(tmp_path):
     # Same parameters republished at t' = 30 with the plate back at rest: the rig's ~/reset.
-    rig_recording.write_synthetic_bag(tmp_path / 'reset',
+    synthetic_bags.write_synthetic_bag(tmp_path / 'reset',
                                       [(1e4, 0.0, 30.0), (1e4, 30.0, 44.0, 'reset')])
     first, second = analyze_bag(tmp_path / 'reset').results
     assert (first.cause, second.cause) == ('start', 'reset')
@@ -75,7 +76,7 @@ def test_gaps_in_the_samples(tmp_path):
         mask[[0, -1]] = True
         return mask
 
-    _, t, _, _ = rig_recording.write_synthetic_bag(tmp_path / 'gaps', [
+    _, t, _, _ = synthetic_bags.write_synthetic_bag(tmp_path / 'gaps', [
         (1e4, 0.0, 50.0), (300.0, 50.0, 80.0)], keep=keep)
     assert np.diff(t).max() > 0.15
     takeoff, slower = analyze_bag(tmp_path / 'gaps').results
@@ -87,7 +88,7 @@ def test_gaps_in_the_samples(tmp_path):
 
 def test_unsettled_segment_is_said_plainly(tmp_path):
     # 12 periods at Re_f = 1e4 from rest: still in the exponential growth at the end.
-    rig_recording.write_synthetic_bag(tmp_path / 'short', [(1e4, 0.0, 12.0)])
+    synthetic_bags.write_synthetic_bag(tmp_path / 'short', [(1e4, 0.0, 12.0)])
     (result,) = analyze_bag(tmp_path / 'short').results
     assert not result.settled and result.state == 'not settled'
     assert 'not settled' in result.settle_note
@@ -120,7 +121,7 @@ def test_command_prints_table_json_csv_and_figures(synthetic_bag, tmp_path, caps
 
 
 def test_killed_recording_is_analysed_up_to_the_tear(tmp_path, capsys):
-    writer, t, _, _ = rig_recording.write_synthetic_bag(
+    writer, t, _, _ = synthetic_bags.write_synthetic_bag(
         tmp_path / 'killed', [(1e4, 0.0, 60.0)], close=False)
     # What a SIGKILL leaves: the flushed chunks, then half a chunk record.
     with open(writer.path, 'ab') as stream:
@@ -175,7 +176,7 @@ def _bad_inputs(tmp_path, synthetic_bag):
     cases['every chunk corrupt'] = (tmp_path / 'corrupt.mcap', 'no message can be read')
     # A valid ROS 2 bag of something else.
     other = BagWriter(tmp_path / 'chatter')
-    other.add_topic(TopicInfo('/chatter', 'std_msgs/msg/String', [rig_recording.RELIABLE], '',
+    other.add_topic(TopicInfo('/chatter', 'std_msgs/msg/String', [synthetic_bags.RELIABLE], '',
                               *message_definition('std_msgs/msg/String')))
     for i in range(10):
         other.write('/chatter', serialize_message(String(data=f'hello {i}')), 10 + i, 10 + i)
@@ -183,7 +184,7 @@ def _bad_inputs(tmp_path, synthetic_bag):
     cases['unrelated bag'] = (tmp_path / 'chatter', 'no rig topics')
     # The rig's odom but not its parameters.
     partial = BagWriter(tmp_path / 'odom_only')
-    partial.add_topic(TopicInfo('/odom', 'nav_msgs/msg/Odometry', [rig_recording.RELIABLE],
+    partial.add_topic(TopicInfo('/odom', 'nav_msgs/msg/Odometry', [synthetic_bags.RELIABLE],
                                 '', *message_definition('nav_msgs/msg/Odometry')))
     partial.close()
     cases['no rig/parameters'] = (tmp_path / 'odom_only', 'no rig/parameters topic')

@@ -12,8 +12,8 @@ import dataclasses
 import heapq
 import json
 
-import inprocess_rig as ip
 import pytest
+from helpers import inprocess_rig as ip
 
 from flapping_ros.bag.format import BagReader
 from flapping_ros.cli import main as cli

@@ -11,8 +11,14 @@ import signal
 import subprocess
 
 import pytest
-import rig_live
-from conftest import ManagedProcess, next_domain_id, venv_bin, with_process_tails
+from helpers.processes import (
+    ManagedProcess,
+    child_env,
+    next_domain_id,
+    venv_bin,
+    with_process_tails,
+)
+from helpers.sim_driver import Driver
 
 from flapping_ros.model.return_map import terminal_state
 from flapping_ros.model.stability import tau_prime
@@ -37,7 +43,7 @@ def _run_to(driver, seconds):
 def restarted_live(tmp_path_factory):
     root = tmp_path_factory.mktemp('restart_live')
     domain = next_domain_id()
-    env = rig_live.child_env(domain)
+    env = child_env(domain)
     started = []
 
     def start(cmd):
@@ -45,7 +51,7 @@ def restarted_live(tmp_path_factory):
         started.append(process)
         return process
 
-    driver = rig_live.Driver(domain)
+    driver = Driver(domain)
     try:
         recorder = start([venv_bin('record'), '-o', 'bag'])
         recorder.wait_for('recording to')

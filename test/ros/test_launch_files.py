@@ -10,7 +10,7 @@ import os
 import xml.etree.ElementTree as ElementTree
 
 import pytest
-from conftest import REPO
+from helpers.processes import REPO
 
 LAUNCH_PY = os.path.join(REPO, 'launch', 'rig.launch.py')
 LAUNCH_XML = os.path.join(REPO, 'launch', 'rig.launch.xml')

@@ -20,8 +20,8 @@ import signal
 import time
 
 import pytest
-from conftest import venv_bin
-from proc_sockets import ephemeral_port_range, local_ipv4_addresses, udp_sockets
+from helpers.proc_sockets import ephemeral_port_range, local_ipv4_addresses, udp_sockets
+from helpers.processes import venv_bin
 
 LOOPBACK = ipaddress.ip_address('127.0.0.1')
 ANY = ipaddress.ip_address('0.0.0.0')

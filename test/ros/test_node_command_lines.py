@@ -2,7 +2,7 @@
 import subprocess
 
 import pytest
-from conftest import venv_bin
+from helpers.processes import venv_bin
 
 
 @pytest.mark.parametrize('command', [['sim'], ['record'], ['replay', 'somewhere'],

@@ -2,7 +2,8 @@
 
 One run of the rig (real time factor 20 once all are connected, dt 0.002, 1 kHz publishing):
 recorder A records it all and is stopped with SIGTERM; recorder K is killed with SIGKILL half
-way. Re_f goes 10 -> 1e4 -> 300 by rclpy parameter calls from this test (see rig_live). Then:
+way. Re_f goes 10 -> 1e4 -> 300 by rclpy parameter calls from this test (see
+helpers/live_recording.py). Then:
 * ``flapping-ros analyze`` finds the three segments; St (and tau') agree with ``flapping-ros
   solve`` (independent: the return map, not the recording) within 2 %;
 * rosbags (an independent reader) reads back and decodes every message, byte for byte;
@@ -17,17 +18,11 @@ import subprocess
 import sys
 
 import pytest
-import rig_live
 import yaml
-from conftest import venv_bin
-from rig_live import FAST_TOPICS, SCHEDULE
+from helpers.live_recording import FAST_TOPICS, SCHEDULE
+from helpers.processes import venv_bin
 
 from flapping_ros.bag.format import BagReader
-
-
-@pytest.fixture(scope='module')
-def live_run(tmp_path_factory):
-    return rig_live.live_run(tmp_path_factory)
 
 
 def _solve(re_f):

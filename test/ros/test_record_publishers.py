@@ -15,9 +15,10 @@ import sys
 import threading
 
 import pytest
-from conftest import ManagedProcess, venv_bin
+from helpers.processes import ManagedProcess, venv_bin
 
 HERE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # test/
+PUBLISHER = os.path.join(HERE, 'helpers', 'publisher_process.py')
 
 
 class _Driven(ManagedProcess):
@@ -40,8 +41,7 @@ def publishers(ros_env):
     started = []
 
     def start(name, depth):
-        process = _Driven([sys.executable, os.path.join(HERE, 'publisher_process.py'), name,
-                           '/chatter', str(depth)], ros_env)
+        process = _Driven([sys.executable, PUBLISHER, name, '/chatter', str(depth)], ros_env)
         started.append(process)
         return process
 

@@ -3,7 +3,7 @@ import signal
 import time
 
 import pytest
-from conftest import venv_bin
+from helpers.processes import venv_bin
 
 
 def _exit_code(main, argv):

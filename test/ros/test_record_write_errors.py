@@ -14,12 +14,13 @@ import sys
 
 import pytest
 import yaml
-from conftest import venv_bin
+from helpers.processes import venv_bin
 
 from flapping_ros.bag import format as bag_format
 from flapping_ros.bag.format import BagReader, BagWriteError, BagWriter, TopicInfo
 
 HERE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # test/
+PUBLISHER = os.path.join(HERE, 'helpers', 'publisher_process.py')
 TYPE = 'std_msgs/msg/String'
 
 
@@ -139,8 +140,8 @@ def _record_until_full(mount, launch, ros_env):
     bag = mount / 'bag'
     recorder = launch([venv_bin('record'), '-o', bag, '--compression', 'none', '/chatter'])
     publisher = subprocess.Popen(
-        [sys.executable, os.path.join(HERE, 'publisher_process.py'), 'filler', '/chatter',
-         '1000'], env=ros_env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+        [sys.executable, PUBLISHER, 'filler', '/chatter', '1000'], env=ros_env,
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     try:
         assert publisher.stdout.readline().startswith('ready ')
         publisher.stdin.write('send 200 30000\n')       # 6 MB: more than the disk holds

@@ -1,26 +1,20 @@
 """``replay`` in real processes: a subscriber sees what the live rig published.
 
 The subscriber is a second recorder (its bag is read back with our reader and compared byte for
-byte with the original); the bag replayed is the live rig's recording (rig_live), and a small
+byte with the original); the bag replayed is the live rig's recording
+(helpers/live_recording.py), and a small
 synthetic bag for --loop, --topics and --clock.
 """
 import signal
 
-import pytest
-import rig_live
-import rig_recording
-from conftest import venv_bin
+from helpers import synthetic_bags
+from helpers.processes import venv_bin
 
 from flapping_ros.bag.cdr import compile_decoder
 from flapping_ros.bag.format import BagReader
 from flapping_ros.ros import replay_node
 
 RATE = 4.0
-
-
-@pytest.fixture(scope='module')
-def live_run(tmp_path_factory):
-    return rig_live.live_run(tmp_path_factory)
 
 
 def _by_topic(path):
@@ -56,7 +50,7 @@ def test_replay_reproduces_the_recorded_messages(live_run, launch, tmp_path):
 
 
 def test_replay_loop_topic_selection_and_clock(launch, tmp_path):
-    writer, t, _, _ = rig_recording.write_synthetic_bag(tmp_path / 'small', [(1e4, 0.0, 4.0)])
+    writer, t, _, _ = synthetic_bags.write_synthetic_bag(tmp_path / 'small', [(1e4, 0.0, 4.0)])
     recorder = launch([venv_bin('record'), '-o', tmp_path / 'got', '/odom', '/clock',
                        '/rig/parameters'])
     recorder.wait_for('recording to')
@@ -93,7 +87,7 @@ def _exit_code(argv):
 
 
 def test_replay_refuses_bad_input(tmp_path, capsys):
-    rig_recording.write_synthetic_bag(tmp_path / 'bag', [(1e4, 0.0, 1.0)])
+    synthetic_bags.write_synthetic_bag(tmp_path / 'bag', [(1e4, 0.0, 1.0)])
     for argv, words in (([str(tmp_path / 'missing')], 'no such file or directory'),
                         ([str(tmp_path / 'bag'), '--topics', '/nope'], 'not in'),
                         ([str(tmp_path / 'bag'), '--rate', '0'], '--rate'),

@@ -12,8 +12,8 @@ import signal
 import time
 
 import pytest
-from conftest import venv_bin
-from proc_sockets import files_by_inode, flock_inodes
+from helpers.proc_sockets import files_by_inode, flock_inodes
+from helpers.processes import venv_bin
 
 from flapping_ros.ros.shm_cleanup import MIN_AGE_S, remove_stale_files
 

@@ -13,9 +13,9 @@ import time
 import numpy as np
 import pytest
 import rclpy
-from conftest import REPO, venv_bin, wait_until
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
+from helpers.processes import REPO, venv_bin, wait_until
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterEvent
 from rclpy.executors import SingleThreadedExecutor
@@ -579,7 +579,7 @@ def test_bad_command_line_input_is_one_line(case, launch, tmp_path):
 
 
 def test_installed_sim_executable_from_a_colcon_build(colcon_install, launch, ros_env, probe):
-    from conftest import installed_env
+    from helpers.processes import installed_env
     exe = colcon_install / 'lib' / 'flapping_ros' / 'sim'
     config = colcon_install / 'share' / 'flapping_ros' / 'config' / 'sim.yaml'
     assert exe.is_file() and config.is_file()

@@ -27,8 +27,13 @@ import time
 import numpy as np
 import paper_reference as ref
 import pytest
-from conftest import ManagedProcess, next_domain_id, venv_bin, with_process_tails
-from rig_live import child_env
+from helpers.processes import (
+    ManagedProcess,
+    child_env,
+    next_domain_id,
+    venv_bin,
+    with_process_tails,
+)
 
 from flapping_ros.rig.engine import LiveRig
 from flapping_ros.rig.sensor_noise import measured_forces
@@ -186,14 +191,9 @@ def _read_bag(path):
     return out
 
 
-_RUN = {}
-
-
 @pytest.fixture(scope='module')
 def noisy_run(tmp_path_factory):
-    if 'run' not in _RUN:
-        _RUN['run'] = _run(tmp_path_factory.mktemp('noise'))
-    return _RUN['run']
+    return _run(tmp_path_factory.mktemp('noise'))
 
 
 def _run(root):

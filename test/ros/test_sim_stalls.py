@@ -12,8 +12,8 @@ import time
 
 import pytest
 import rclpy
-from conftest import venv_bin, wait_until
 from diagnostic_msgs.msg import DiagnosticArray
+from helpers.processes import venv_bin, wait_until
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy

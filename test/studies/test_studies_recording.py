@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 import paper_reference as ref
-from rig_recording import (
+from helpers.synthetic_bags import (
     EPOCH_NS,
     LATCHED,
     RELIABLE,

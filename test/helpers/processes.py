@@ -1,0 +1,148 @@
+"""Child processes of the tests: unique ROS domains, managed processes, event waits.
+
+Every test that starts a process keeps DDS on this machine (the environment set in
+``test/conftest.py``), uses a ROS_DOMAIN_ID from :func:`next_domain_id`, and ends every process
+it started by pid (:class:`ManagedProcess`).
+"""
+import itertools
+import os
+import random
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+#: The Fast DDS profile every process of the tests uses: shared memory and UDP on 127.0.0.1.
+FASTDDS_PROFILE = os.path.join(REPO, 'config', 'fastdds_localhost.xml')
+
+# Domain ids 1..100, starting at a random offset so that concurrent runs rarely collide.
+_domains = itertools.count(random.Random(os.getpid()).randrange(100))
+
+
+def wait_until(predicate, timeout, what):
+    """Poll ``predicate`` every 10 ms until it is true; fail the test after ``timeout`` s."""
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            pytest.fail(f'timed out after {timeout} s waiting for {what}')
+        time.sleep(0.01)
+
+
+def with_process_tails(error, processes, lines=15):
+    """``error`` (an AssertionError) re-raised with the last output lines of ``processes``."""
+    tails = '\n'.join(f'--- {" ".join(p.cmd[:3])}:\n' + '\n'.join(p.lines[-lines:])
+                      for p in processes)
+    return AssertionError(f'{error}\n{tails}')
+
+
+def next_domain_id():
+    """A ROS_DOMAIN_ID for one test, not used by any other test of this run."""
+    return 1 + next(_domains) % 100
+
+
+class ManagedProcess:
+    """A child process whose combined output is collected line by line, for event waits."""
+
+    def __init__(self, cmd, env, cwd=None):
+        self.cmd = cmd
+        self.proc = subprocess.Popen(cmd, env=env, cwd=cwd, stdout=subprocess.PIPE,
+                                     stderr=subprocess.STDOUT, text=True,
+                                     start_new_session=True)
+        self.pid = self.proc.pid
+        self.lines = []
+        self._cond = threading.Condition()
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self):
+        for line in self.proc.stdout:
+            with self._cond:
+                self.lines.append(line.rstrip('\n'))
+                self._cond.notify_all()
+        with self._cond:
+            self._cond.notify_all()
+
+    @property
+    def output(self):
+        with self._cond:
+            return '\n'.join(self.lines)
+
+    def wait_for(self, pattern, timeout=20.0):
+        """Block until a line matches ``pattern`` (regex); returns the match or fails the test."""
+        regex = re.compile(pattern)
+        deadline = time.monotonic() + timeout
+        seen = 0
+        with self._cond:
+            while True:
+                for line in self.lines[seen:]:
+                    match = regex.search(line)
+                    if match:
+                        return match
+                seen = len(self.lines)
+                remaining = deadline - time.monotonic()
+                if remaining <= 0 or (self.proc.poll() is not None and not self._reader.is_alive()):
+                    pytest.fail(f'{pattern!r} not seen from {self.cmd} within {timeout}s; '
+                                f'output:\n{chr(10).join(self.lines[-40:])}')
+                self._cond.wait(min(remaining, 0.5))
+
+    def signal(self, sig):
+        if self.proc.poll() is None:
+            os.kill(self.pid, sig)
+
+    def wait(self, timeout):
+        """Wait for exit; returns the exit code (fails the test on timeout)."""
+        try:
+            code = self.proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            pytest.fail(f'{self.cmd} did not exit within {timeout}s')
+        self._reader.join(timeout=5)
+        return code
+
+    def kill(self):
+        """Terminate the process (and its process group) by pid, escalating to SIGKILL."""
+        if self.proc.poll() is None:
+            try:
+                os.killpg(self.pid, signal.SIGTERM)
+            except ProcessLookupError:
+                pass
+            try:
+                self.proc.wait(5)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.pid, signal.SIGKILL)
+                self.proc.wait(5)
+        else:
+            try:  # children left in the group
+                os.killpg(self.pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
+
+
+def venv_bin(name):
+    """Path of a console script installed next to this Python (the project's venv)."""
+    return os.path.join(os.path.dirname(sys.executable), name)
+
+
+def installed_env(prefix, base_env):
+    """Environment of a shell that sourced the colcon install (prefix paths prepended)."""
+    env = dict(base_env)
+    env['AMENT_PREFIX_PATH'] = os.pathsep.join(
+        p for p in (str(prefix), base_env.get('AMENT_PREFIX_PATH')) if p)
+    version = f'python{sys.version_info.major}.{sys.version_info.minor}'
+    site = prefix / 'lib' / version / 'site-packages'
+    env['PYTHONPATH'] = os.pathsep.join(p for p in (str(site), base_env.get('PYTHONPATH')) if p)
+    env['PATH'] = os.pathsep.join((os.path.dirname(sys.executable), base_env.get('PATH', '')))
+    return env
+
+
+def child_env(domain, base=None):
+    """Environment for child ROS processes on ``domain``: DDS on localhost, unbuffered output."""
+    env = dict(os.environ if base is None else base)
+    env.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               FASTRTPS_DEFAULT_PROFILES_FILE=FASTDDS_PROFILE, PYTHONUNBUFFERED='1',
+               RCUTILS_LOGGING_BUFFERED_STREAM='0')
+    return env
