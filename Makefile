@@ -19,7 +19,7 @@ export MPLBACKEND := Agg
 
 STAMP := $(VENV)/.installed
 
-.PHONY: setup demo sim test bench paper clean shm-clean
+.PHONY: setup demo sim test test-fast lint bench paper clean shm-clean
 
 setup: $(STAMP)
 
@@ -39,6 +39,14 @@ sim: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q test
+
+# Everything without ROS: no rclpy context, no ROS process, no live rig (docs/testing.md, "Marks").
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -q test -m "not ros and not live"
+
+# ruff (pinned in requirements-dev.txt) with ruff.toml; test/test_lint.py runs the same check.
+lint: $(STAMP)
+	$(BIN)/ruff check .
 
 # Every benchmark, one after the other (~8 min; run them on an otherwise idle machine).
 bench: $(STAMP)

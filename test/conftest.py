@@ -24,6 +24,26 @@ if _venv not in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
         p for p in (_venv, os.environ.get('AMENT_PREFIX_PATH')) if p)
 
 
+#: Fixtures that start ROS processes or rclpy contexts: a test using one must be marked ``ros``.
+ROS_FIXTURES = {'ros_domain', 'ros_env', 'launch', 'live_run'}
+
+
+def pytest_collection_modifyitems(config, items):
+    """Refuse a run whose marks contradict what the tests use (docs/testing.md, "Marks")."""
+    wrong = []
+    for item in items:
+        marks = {mark.name for mark in item.iter_markers()}
+        uses = ROS_FIXTURES.intersection(getattr(item, 'fixturenames', ()))
+        if uses and 'ros' not in marks:
+            wrong.append(f'{item.nodeid}: uses {", ".join(sorted(uses))} but is not marked ros')
+        if 'live' in marks and 'ros' not in marks:
+            wrong.append(f'{item.nodeid}: marked live but not ros')
+        if 'live_run' in uses and not {'live', 'slow'} <= marks:
+            wrong.append(f'{item.nodeid}: uses live_run but is not marked live and slow')
+    if wrong:
+        raise pytest.UsageError('marks that contradict the fixtures:\n' + '\n'.join(wrong))
+
+
 @pytest.fixture
 def ros_domain():
     """A unique ROS_DOMAIN_ID for this test (int)."""

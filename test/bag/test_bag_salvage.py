@@ -143,6 +143,9 @@ def _no_parameter_events(chunk, parameters_channel):
     return all(m[0] != parameters_channel for m in chunk.messages)
 
 
+@pytest.mark.ros
+@pytest.mark.live
+@pytest.mark.slow
 def test_one_flipped_bit_in_a_rig_recording_every_other_chunk_is_analysed(live_run, tmp_path,
                                                                            capsys):
     from flapping_ros.recording.segments import analyze_bag

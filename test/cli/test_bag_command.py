@@ -232,6 +232,9 @@ def test_repair_on_a_full_disk_leaves_nothing_half_written(intact, tmp_path, cap
     assert list(tmp_path.iterdir()) == [] and _digest(path) == before
 
 
+@pytest.mark.ros
+@pytest.mark.live
+@pytest.mark.slow
 def test_repair_of_the_live_recorder_killed_by_sigkill_opens_in_rosbags(tmp_path, capsys,
                                                                         live_run):
     # The acceptance case: the recorder SIGKILLed half way through the live rig run.

@@ -3,7 +3,10 @@ import os
 import subprocess
 import sys
 
+import pytest
 from helpers.processes import installed_env
+
+pytestmark = pytest.mark.slow
 
 EXECUTABLES = ('sim', 'record', 'replay', 'analyze', 'flapping-ros')
 

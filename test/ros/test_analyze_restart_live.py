@@ -23,6 +23,8 @@ from helpers.sim_driver import Driver
 from flapping_ros.model.return_map import terminal_state
 from flapping_ros.model.stability import tau_prime
 
+pytestmark = [pytest.mark.ros, pytest.mark.live, pytest.mark.slow]
+
 RTF = 10.0
 
 

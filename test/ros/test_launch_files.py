@@ -76,6 +76,8 @@ def _parameters(context, node):
     return evaluate_parameters(context, node._Node__parameters)
 
 
+@pytest.mark.ros
+@pytest.mark.slow
 def test_python_file_declares_exactly_the_arguments(request, monkeypatch):
     description = _description(request, monkeypatch)
     assert {a.name for a in description.get_launch_arguments()} == ARGUMENTS
@@ -91,6 +93,8 @@ def test_python_file_declares_exactly_the_arguments(request, monkeypatch):
     assert recorder.condition.evaluate(context) is False
 
 
+@pytest.mark.ros
+@pytest.mark.slow
 def test_python_file_passes_overrides_namespace_and_the_recorder(request, monkeypatch):
     description = _description(request, monkeypatch)
     context, (sim, recorder) = _nodes(description, namespace='rig2', re_f='1e4', mass='2',

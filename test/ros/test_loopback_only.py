@@ -23,6 +23,8 @@ import pytest
 from helpers.proc_sockets import ephemeral_port_range, local_ipv4_addresses, udp_sockets
 from helpers.processes import venv_bin
 
+pytestmark = [pytest.mark.ros, pytest.mark.live]
+
 LOOPBACK = ipaddress.ip_address('127.0.0.1')
 ANY = ipaddress.ip_address('0.0.0.0')
 

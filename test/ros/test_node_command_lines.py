@@ -4,6 +4,8 @@ import subprocess
 import pytest
 from helpers.processes import venv_bin
 
+pytestmark = pytest.mark.ros
+
 
 @pytest.mark.parametrize('command', [['sim'], ['record'], ['replay', 'somewhere'],
                                      ['flapping-ros', 'sim'], ['flapping-ros', 'record']])

@@ -24,6 +24,8 @@ from helpers.processes import venv_bin
 
 from flapping_ros.bag.format import BagReader
 
+pytestmark = pytest.mark.ros
+
 
 def _solve(re_f):
     out = subprocess.run([venv_bin('flapping-ros'), 'solve', '--mass', '1', '--amplitude', '1',
@@ -32,6 +34,8 @@ def _solve(re_f):
     return json.loads(out)
 
 
+@pytest.mark.live
+@pytest.mark.slow
 def test_analyze_finds_every_segment_and_st_agrees_with_solve(live_run, tmp_path):
     result = subprocess.run(
         [venv_bin('flapping-ros'), 'analyze', str(live_run['full']), '--json',
@@ -61,6 +65,8 @@ def test_analyze_finds_every_segment_and_st_agrees_with_solve(live_run, tmp_path
     assert segments[0]['tau_fit'] < 0 < segments[1]['tau_fit']
 
 
+@pytest.mark.live
+@pytest.mark.slow
 def test_rosbags_reads_back_every_message(live_run):
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
@@ -95,6 +101,8 @@ def test_rosbags_reads_back_every_message(live_run):
         value for value, _ in SCHEDULE]
 
 
+@pytest.mark.live
+@pytest.mark.slow
 def test_nothing_dropped_at_1khz_and_report(live_run):
     bag = BagReader(live_run['full'])
     assert bag.complete and not bag.warnings
@@ -115,6 +123,8 @@ def test_nothing_dropped_at_1khz_and_report(live_run):
     assert info['message_count'] == bag.message_count
 
 
+@pytest.mark.live
+@pytest.mark.slow
 def test_sigkill_loses_at_most_the_last_second(live_run):
     killed = BagReader(live_run['killed'])
     assert not killed.complete

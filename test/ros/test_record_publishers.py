@@ -17,6 +17,8 @@ import threading
 import pytest
 from helpers.processes import ManagedProcess, venv_bin
 
+pytestmark = pytest.mark.ros
+
 HERE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # test/
 PUBLISHER = os.path.join(HERE, 'helpers', 'publisher_process.py')
 

@@ -5,6 +5,8 @@ import time
 import pytest
 from helpers.processes import venv_bin
 
+pytestmark = pytest.mark.ros
+
 
 def _exit_code(main, argv):
     try:

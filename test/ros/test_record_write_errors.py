@@ -119,6 +119,7 @@ def test_disk_full_keeps_a_readable_bag_counted_as_it_is(tmp_path, monkeypatch, 
         assert size <= 200_000
 
 
+@pytest.mark.ros
 def test_record_on_a_full_tmpfs_reports_and_exits_1(tmp_path, launch, ros_env):
     """The CLI on a real full disk: 3 MiB tmpfs, a publisher of 30 kB messages."""
     mount = tmp_path / 'small'

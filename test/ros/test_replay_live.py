@@ -7,12 +7,15 @@ synthetic bag for --loop, --topics and --clock.
 """
 import signal
 
+import pytest
 from helpers import synthetic_bags
 from helpers.processes import venv_bin
 
 from flapping_ros.bag.cdr import compile_decoder
 from flapping_ros.bag.format import BagReader
 from flapping_ros.ros import replay_node
+
+pytestmark = pytest.mark.ros
 
 RATE = 4.0
 
@@ -24,6 +27,8 @@ def _by_topic(path):
     return messages
 
 
+@pytest.mark.live
+@pytest.mark.slow
 def test_replay_reproduces_the_recorded_messages(live_run, launch, tmp_path):
     original = _by_topic(live_run['full'])
     recorder = launch([venv_bin('record'), '-o', tmp_path / 'replayed', *sorted(original)])

@@ -62,6 +62,8 @@ class _OdomCounter:
         self.context.try_shutdown()
 
 
+@pytest.mark.ros
+@pytest.mark.live
 @pytest.mark.skipif(not os.path.isdir(SHM), reason='no /dev/shm')
 def test_sigkill_leftovers_removed_and_live_rig_untouched(launch, ros_domain):
     rigs = {}

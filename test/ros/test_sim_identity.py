@@ -4,7 +4,10 @@ with its odom topic already taken, refuses to start (one line, exit 2); the firs
 Two real ``flapping-ros sim`` processes on one ROS domain; the test process watches the first
 one's odom stream with a lean subscriber (test_sim_stalls.StampProbe).
 """
+import pytest
 from test_sim_stalls import SIM, StampProbe
+
+pytestmark = [pytest.mark.ros, pytest.mark.live]
 
 
 def start(launch, *args):

@@ -30,6 +30,8 @@ from flapping_ros.model.integrate import reference_run
 from flapping_ros.model.return_map import terminal_state
 from flapping_ros.rig.settings import SIM_PARAMETERS
 
+pytestmark = pytest.mark.ros
+
 SIM = venv_bin('flapping-ros')
 CONFIG = f'{REPO}/config/sim.yaml'
 
@@ -198,6 +200,7 @@ def settle_events(probe, count, timeout=10.0):
 
 
 # --- tests ----------------------------------------------------------------------------------
+@pytest.mark.live
 def test_every_topic_at_the_configured_rate_with_sim_time_stamps(launch, probe):
     p = probe()
     rig = start_rig(launch, 'publish_rate_hz:=500.0', 'real_time_factor:=2.0',
@@ -274,6 +277,7 @@ def test_every_topic_at_the_configured_rate_with_sim_time_stamps(launch, probe):
     assert rig.proc.poll() is None
 
 
+@pytest.mark.live
 def test_flight_converges_to_the_strouhal_number_of_the_terminal_state(launch, probe):
     p = probe()
     start_rig(launch, 'real_time_factor:=25.0', 'publish_rate_hz:=100.0')
@@ -301,6 +305,7 @@ def test_flight_converges_to_the_strouhal_number_of_the_terminal_state(launch, p
     assert kv['keeping_up'] == 'true' or float(kv['dropped_sim_time']) == 0.0
 
 
+@pytest.mark.live
 def test_trajectory_does_not_depend_on_publish_rate(launch, probe):
     from flapping_ros.rig.engine import LiveRig
     from flapping_ros.rig.settings import SimSettings
@@ -348,6 +353,7 @@ def test_trajectory_does_not_depend_on_publish_rate(launch, probe):
     assert slow.parameters[0][2]['publish_rate_hz'] == 37.0
 
 
+@pytest.mark.live
 def test_forces_are_consistent_with_the_motion(launch, probe):
     p = probe()
     start_rig(launch, 'publish_rate_hz:=500.0', 'real_time_factor:=1.0', 'initial_speed:=5.0',
@@ -387,6 +393,7 @@ def test_forces_are_consistent_with_the_motion(launch, probe):
     assert worst <= 1e-3 * scale
 
 
+@pytest.mark.live
 def test_re_f_10_stays_stationary(launch, probe):
     from flapping_ros.model.stability import stationary_multiplier
     p = probe()
@@ -409,6 +416,7 @@ def test_re_f_10_stays_stationary(launch, probe):
     assert p.diagnostics[-1][2].startswith('stationary')
 
 
+@pytest.mark.live
 def test_live_re_f_and_amplitude_changes_take_effect_as_specified(launch, probe):
     p = probe()
     start_rig(launch, 're_f:=300.0', 'real_time_factor:=10.0', 'publish_rate_hz:=200.0',
@@ -467,6 +475,7 @@ def test_live_re_f_and_amplitude_changes_take_effect_as_specified(launch, probe)
         assert offline_x(*wrong, end) != o[2][-1], wrong
 
 
+@pytest.mark.live
 def test_bad_values_are_refused_while_the_rig_runs_on(launch, probe):
     p = probe()
     start_rig(launch, 'real_time_factor:=5.0', 'publish_rate_hz:=200.0')
@@ -501,6 +510,7 @@ def test_bad_values_are_refused_while_the_rig_runs_on(launch, probe):
     assert settle_events(p, 2)[2]['re_f'] == 100.0
 
 
+@pytest.mark.live
 def test_pause_and_reset(launch, probe):
     p = probe()
     start_rig(launch, 'real_time_factor:=10.0', 'publish_rate_hz:=200.0')
@@ -538,6 +548,7 @@ def test_pause_and_reset(launch, probe):
     assert np.all(x[~after][-20:] > 1.0 / CHORD)
 
 
+@pytest.mark.live
 def test_sigterm_and_sigint_stop_the_node_cleanly(launch, probe):
     probes = {sig: probe(f'/{sig.name.lower()}') for sig in (signal.SIGTERM, signal.SIGINT)}
     rigs = {sig: start_rig(launch, 'publish_rate_hz:=200.0', namespace=f'/{sig.name.lower()}')
@@ -578,6 +589,8 @@ def test_bad_command_line_input_is_one_line(case, launch, tmp_path):
     assert expect in lines[0]
 
 
+@pytest.mark.slow
+@pytest.mark.live
 def test_installed_sim_executable_from_a_colcon_build(colcon_install, launch, ros_env, probe):
     from helpers.processes import installed_env
     exe = colcon_install / 'lib' / 'flapping_ros' / 'sim'
@@ -602,6 +615,7 @@ def _clock_publishers(p):
                   for i in p.node.get_publishers_info_by_topic('/clock'))
 
 
+@pytest.mark.live
 def test_frames_covariance_and_clock_of_rigs_side_by_side(launch, probe):
     root, rig2 = probe(), probe('/rig2')
     first = start_rig(launch, 'publish_rate_hz:=100.0')

@@ -24,6 +24,8 @@ from test_sim_stalls import SIM, StampProbe
 
 from flapping_ros.model.integrate import STEP_RULE
 
+pytestmark = [pytest.mark.ros, pytest.mark.live]
+
 T = ParameterType
 
 

@@ -261,6 +261,9 @@ def _noise_off_stamp(bag):
     return None
 
 
+@pytest.mark.ros
+@pytest.mark.live
+@pytest.mark.slow
 def test_live_changes_and_refusals(noisy_run):
     assert noisy_run['alive'] == {'/a': True, '/b': True}
     for result, word in zip(noisy_run['refused'], ('out of range', 'nan')):
@@ -280,6 +283,9 @@ def test_live_changes_and_refusals(noisy_run):
     assert float(noisy_run['diagnostics']['/b']['force_noise_std']) == 0.0
 
 
+@pytest.mark.ros
+@pytest.mark.live
+@pytest.mark.slow
 @pytest.mark.parametrize('ns', ['/a', '/b'])
 def test_noise_is_on_the_wrenches_only_and_reproducible(noisy_run, ns):
     bag = noisy_run['bags'][ns]
@@ -330,6 +336,9 @@ def _paper_forces(bag, stamps):
     return np.array(out)
 
 
+@pytest.mark.ros
+@pytest.mark.live
+@pytest.mark.slow
 def test_wrench_noise_statistics_and_same_seed(noisy_run, monkeypatch):
     monkeypatch.setattr(ref, 'C_L_I', TRUTH['c_l_i'])
     monkeypatch.setattr(ref, 'C_D_PI2_HR', TRUTH['c_d_pi2_hr'])
@@ -358,6 +367,9 @@ def test_wrench_noise_statistics_and_same_seed(noisy_run, monkeypatch):
         np.testing.assert_allclose(diff, BIAS, rtol=0, atol=1e-12)
 
 
+@pytest.mark.ros
+@pytest.mark.live
+@pytest.mark.slow
 def test_calibrate_recording_recovers_the_rigs_constants(noisy_run, capsys):
     out = noisy_run['root'] / 'fit'
     result = subprocess.run(

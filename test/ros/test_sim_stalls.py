@@ -19,6 +19,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
+pytestmark = [pytest.mark.ros, pytest.mark.live]
+
 SIM = venv_bin('flapping-ros')
 MS = 1_000_000
 
