@@ -11,6 +11,7 @@ import struct
 import numpy as np
 import pytest
 from helpers import synthetic_bags
+from helpers.tables import analyze_table
 
 from flapping_ros.cli import main as cli
 from flapping_ros.model.return_map import terminal_state
@@ -117,7 +118,21 @@ def test_command_prints_table_json_csv_and_figures(synthetic_bag, tmp_path, caps
     code = cli.main(['analyze', str(synthetic_bag), '--no-figures', '-q'])
     out = capsys.readouterr()
     assert code == 0
-    assert 'stationary' in out.out and 'flight' in out.out and 'starts in flight' in out.out
+    rows = analyze_table(out.out)
+    assert [(float(r['Re_f']), float(r['t_from']), float(r['t_to'])) for r in rows] == SCHEDULE
+    assert [(r['A'], r['M'], r['run'], r['seg']) for r in rows] == [
+        ('1', '1', '1', '1'), ('1', '1', '1', '2'), ('1', '1', '1', '3')]
+    assert [r['state'] for r in rows] == ['stationary', 'flight', 'flight']
+    assert rows[0]['St'] == rows[0]['St_model'] == 'stationary' and rows[0]['Re_U'] == '0'
+    assert float(rows[0]['tau_fit']) == pytest.approx(tau_prime(1.0, 1.0, 10.0), rel=0.01)
+    assert float(rows[1]['tau_fit']) == pytest.approx(tau_prime(1.0, 1.0, 1e4), rel=0.01)
+    assert rows[2]['tau_fit'] == '-'                    # entered in flight: said in a note
+    for row, (re_f, _, _) in zip(rows[1:], SCHEDULE[1:]):   # 4 significant digits printed
+        reference = terminal_state(1.0, 1.0, re_f).branch
+        assert float(row['St']) == pytest.approx(reference.strouhal, rel=3e-3), row
+        assert float(row['Re_U']) == pytest.approx(reference.re_u, rel=3e-3), row
+    notes = out.out.split('\nnotes:\n', 1)[1].splitlines()
+    assert any(n.startswith('  segment 3: ') and 'starts in flight' in n for n in notes), notes
 
 
 def test_killed_recording_is_analysed_up_to_the_tear(tmp_path, capsys):

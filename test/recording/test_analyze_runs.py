@@ -14,6 +14,7 @@ import json
 
 import pytest
 from helpers import inprocess_rig as ip
+from helpers.tables import analyze_table
 
 from flapping_ros.bag.format import BagReader
 from flapping_ros.cli import main as cli
@@ -64,8 +65,21 @@ def test_restart_is_two_runs_each_right(restarted, capsys):
     assert two['strouhal'] == pytest.approx(_st(1, 0.5, 300.0), rel=0.01)
     assert two['tau_fit'] == pytest.approx(tau_prime(1, 0.5, 300.0), rel=0.02)
     code = cli.main(['analyze', str(restarted), '--no-figures', '-q'])
-    table = capsys.readouterr().out
-    assert code == 0 and 'run 2: node /flapping_sim' in table and 'restarted' in table
+    out = capsys.readouterr().out
+    assert code == 0
+    run_two = next(line for line in out.splitlines() if line.startswith('/ run 2: '))
+    assert run_two.startswith('/ run 2: node /flapping_sim, first sample at ') and \
+        run_two.endswith(', the rig restarted (its clock went back)'), run_two
+    _assert_restart_rows(analyze_table(out))
+
+
+def _assert_restart_rows(rows):
+    """The printed rows of the ``restarted`` bag against the return map (4 digits printed)."""
+    assert [(r['run'], float(r['Re_f']), float(r['A']), float(r['M']), r['state'])
+            for r in rows] == [('1', 1e4, 1.0, 1.0, 'flight'), ('2', 300.0, 0.5, 1.0, 'flight')]
+    assert float(rows[0]['St']) == pytest.approx(_st(1, 1, 1e4), rel=0.011), rows[0]
+    assert float(rows[1]['St']) == pytest.approx(_st(1, 0.5, 300.0), rel=0.011), rows[1]
+    assert float(rows[0]['tau_fit']) == pytest.approx(tau_prime(1, 1, 1e4), rel=0.021), rows[0]
 
 
 # --- 12.1: two publishers on one rig's topics ----------------------------------------------------
@@ -385,7 +399,7 @@ def test_figure_write_error_leaves_nothing(restarted, tmp_path, capsys, monkeypa
                      '-q'])
     out = capsys.readouterr()
     assert code == 1
-    assert 'St' in out.out and 'run 2' in out.out            # the results were printed
+    _assert_restart_rows(analyze_table(out.out))             # the results were printed
     (line,) = out.err.strip().splitlines()
     assert 'velocity.png' in line and 'No space left on device' in line
     assert list(out_dir.iterdir()) == []                     # no 0-byte figure, no temporary
@@ -451,4 +465,8 @@ def test_segment_outside_the_solver_limits_has_no_number_and_says_why(tmp_path, 
     assert "beyond the solvers' limit" in row['settle_note']
     code = cli.main(['analyze', str(path), '--no-figures', '-q'])
     out = capsys.readouterr()
-    assert code == 0 and 'unanswered' in out.out and 'Traceback' not in out.err
+    assert code == 0 and 'Traceback' not in out.err
+    (row,) = analyze_table(out.out)
+    assert (float(row['Re_f']), row['state']) == (1e4, 'unanswered'), row
+    assert [row[k] for k in ('tau_fit', 'tau_model', 'St', 'St_model', 'dSt', 'Re_U',
+                             'Re_U_model')] == ['-'] * 7, row

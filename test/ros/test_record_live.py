@@ -19,13 +19,19 @@ import sys
 
 import pytest
 import yaml
-from helpers.live_recording import FAST_TOPICS, SCHEDULE
+from helpers.live_recording import FAST_TOPICS, KILL_AT, SCHEDULE
 from helpers.processes import venv_bin
+from helpers.tables import analyze_table, record_table
 
 from flapping_ros.bag.format import BagReader
 
 pytestmark = pytest.mark.ros
 
+
+FAST_TYPES = {'/odom': 'nav_msgs/msg/Odometry', '/wrench/lift': 'geometry_msgs/msg/WrenchStamped',
+              '/wrench/drag': 'geometry_msgs/msg/WrenchStamped',
+              '/wrench/aero': 'geometry_msgs/msg/WrenchStamped',
+              '/clock': 'rosgraph_msgs/msg/Clock'}
 
 def _solve(re_f):
     out = subprocess.run([venv_bin('flapping-ros'), 'solve', '--mass', '1', '--amplitude', '1',
@@ -113,11 +119,11 @@ def test_nothing_dropped_at_1khz_and_report(live_run):
         numbers = sequences[topic]
         assert len(numbers) > 1000
         assert numbers == list(range(numbers[0], numbers[0] + len(numbers))), topic
-    report = live_run['recorder']
+    table = record_table(live_run['recorder'])
     for topic in FAST_TOPICS:
-        line = next(line for line in report.splitlines() if line.strip().startswith(topic + ' '))
-        fields = line.split()
-        assert int(fields[2]) == len(sequences[topic]) and fields[-1] == '0', line
+        row = table[topic]
+        assert (row['type'], int(row['messages']), row['lost']) == (
+            FAST_TYPES[topic], len(sequences[topic]), '0'), row
     with open(live_run['full'] / 'metadata.yaml') as stream:
         info = yaml.safe_load(stream)['rosbag2_bagfile_information']
     assert info['message_count'] == bag.message_count
@@ -145,7 +151,13 @@ def test_sigkill_loses_at_most_the_last_second(live_run):
                              '--no-figures', '-q'], capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
     assert 'was not closed' in result.stderr
-    assert ' 1 ' in result.stdout and 'stationary' in result.stdout
+    rows = analyze_table(result.stdout)
+    # Killed at t' = 45: the first two stretches of SCHEDULE, the second one cut short.
+    assert [(float(r['Re_f']), float(r['t_from'])) for r in rows] == [
+        (SCHEDULE[0][0], 0.0), (SCHEDULE[1][0], SCHEDULE[1][1])], rows
+    assert [(r['run'], r['seg']) for r in rows] == [('1', '1'), ('1', '2')], rows
+    assert rows[0]['state'] == rows[0]['St'] == rows[0]['St_model'] == 'stationary', rows[0]
+    assert float(rows[1]['t_to']) < KILL_AT + 1.0, rows[1]
 
 
 def _exit_code(main, argv):

@@ -16,6 +16,7 @@ import threading
 
 import pytest
 from helpers.processes import ManagedProcess, venv_bin
+from helpers.tables import record_table
 
 pytestmark = pytest.mark.ros
 
@@ -56,11 +57,6 @@ def _send(process, count, size, total):
     process.proc.stdin.write(f'send {count} {size}\n')
     process.proc.stdin.flush()
     process.wait_for(rf'^sent {total}$', timeout=60)
-
-
-def _report_row(report, topic):
-    return next(line.split() for line in report.splitlines()
-                if line.strip().startswith(topic + ' '))
 
 
 def test_two_publishers_loss_is_exact_per_publisher(launch, publishers, tmp_path):
@@ -126,13 +122,15 @@ def test_two_publishers_loss_is_exact_per_publisher(launch, publishers, tmp_path
         lost[gid] = sent[gid] - (numbers[0] - 1) - counts[gid]
     assert sequences[gid_a][0] == 1 and lost[gid_a] == 0 and counts[gid_a] == 605
     assert lost[gid_b] > 0, 'the burst did not overflow B: the test did not test a loss'
-    row = _report_row(report, '/chatter')
-    assert int(row[2]) == sum(counts.values()) and row[-1] == str(sum(lost.values())), report
+    table = record_table(report)
+    row = table['/chatter']
+    assert (row['type'], row['messages'], row['lost']) == (
+        'std_msgs/msg/String', str(sum(counts.values())), str(sum(lost.values()))), report
     for gid in sent:
         assert re.search(rf'publisher {gid}: {counts[gid]} messages, lost {lost[gid]}$',
                          report, re.M), report
     for topic in ('/rosout', '/parameter_events'):    # several publishers, nothing lost
-        assert _report_row(report, topic)[-1] == '0', report
+        assert table[topic]['lost'] == '0', report
 
     # rosbags (independent reader) opens it and counts per topic over both channels.
     with Reader(bag) as reader:

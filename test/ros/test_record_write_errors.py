@@ -15,6 +15,7 @@ import sys
 import pytest
 import yaml
 from helpers.processes import venv_bin
+from helpers.tables import record_table
 
 from flapping_ros.bag import format as bag_format
 from flapping_ros.bag.format import BagReader, BagWriteError, BagWriter, TopicInfo
@@ -161,12 +162,12 @@ def _record_until_full(mount, launch, ros_env):
     last = output.strip().splitlines()[-1]
     assert re.search(r'record: error: writing stopped: .*bag_0\.mcap: No space left on device '
                      r'\[ENOSPC\]', last), last
-    row = next(line.split() for line in output.splitlines() if line.startswith('  /chatter'))
+    row = record_table(output)['/chatter']
     with open(bag / 'metadata.yaml') as stream:
         info = yaml.safe_load(stream)['rosbag2_bagfile_information']
     with Reader(bag) as reader:
         counted = sum(1 for _ in reader.messages())
     with open(bag / 'bag_0.mcap', 'rb') as stream:
         seeking = sum(1 for _ in make_reader(stream).iter_messages())
-    assert 0 < counted == seeking == info['message_count'] == int(row[2]) < 200
+    assert 0 < counted == seeking == info['message_count'] == int(row['messages']) < 200
     assert 'received but not in the bag (write error)' in output
