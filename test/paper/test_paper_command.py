@@ -4,9 +4,11 @@ import json
 import os
 import subprocess
 
+import paper_reference as ref
 import pytest
 from helpers.processes import venv_bin
 from matplotlib import image
+from scipy.integrate import solve_ivp
 
 FIGURE_FILES = ('fig2_coefficients.png', 'fig3_dynamics.png', 'fig4_parameter_maps.png',
                 'fig5_sensitivity.png', 'bifurcation.png')
@@ -16,7 +18,26 @@ TABLE_FILES = ('fig2_transects.csv', 'fig2_equilibria.csv', 'fig3_trajectories.c
                'table1.md', 'bifurcation_branches.csv', 'fold_map.csv', 'paper_results.json')
 
 
-def paper(*args, timeout=300):
+def terminal_strouhal(mass, amplitude, re_f, v0=0.01, max_periods=400):
+    """St = 2A/U' of the terminal state: the paper's literal eq. 2.3 (paper_reference) from
+    v_x'(0) = v0, integrated by solve_ivp at rtol 1e-11 one period at a time until U' (the
+    advance over a period) changes by less than 1e-10 relative."""
+    def rhs(t, y):
+        return [y[1], ref.acceleration(t, y[1], mass, amplitude, re_f)]
+
+    state, last = [0.0, v0], None
+    for n in range(max_periods):
+        run = solve_ivp(rhs, (n, n + 1), state, method='LSODA', rtol=1e-11, atol=1e-13)
+        assert run.success, run.message
+        advance = run.y[0][-1] - state[0]
+        state = [run.y[0][-1], run.y[1][-1]]
+        if last is not None and abs(advance - last) < 1e-10 * abs(advance):
+            return 2.0 * amplitude / advance
+        last = advance
+    raise AssertionError(f'no terminal state within {max_periods} periods')
+
+
+def paper(*args, timeout=900):
     return subprocess.run([venv_bin('flapping-ros'), 'paper', *map(str, args)],
                           capture_output=True, text=True, timeout=timeout)
 
@@ -53,6 +74,8 @@ def test_every_figure_and_table_is_written(small_run):
     head = summary['headline']
     assert head['re_f_star'] == pytest.approx(25.0, abs=1e-6)
     assert head['re_f_star_eq_5_2'] == pytest.approx(25.0)
+    # St* at --mass 0.5, A = 1 and the default --sensitivity-re-f 1e5 and --v0 0.01.
+    assert head['st_star'] == pytest.approx(terminal_strouhal(0.5, 1.0, 1e5), rel=1e-6)
     # the stepwise sweep (steps of 3) lands between the steps around the fold
     low, high = sorted(head['sweep_landing'])
     assert low < head['fold_re_f'] < high
@@ -61,11 +84,14 @@ def test_every_figure_and_table_is_written(small_run):
         assert json.load(stream)['headline'] == head
 
 
-def test_a_changed_constant_moves_the_results(tmp_path):
+def test_a_changed_constant_moves_the_results(tmp_path, monkeypatch):
     """"What if C_L^{pi/4} were 1.2": by --set and by a YAML file, checked against eq. 5.2."""
     yaml_file = tmp_path / 'constants.yaml'
     yaml_file.write_text('aero_constants:\n  c_l_pi4: 1.2\n')
     expected = 20.0 / (4 * (2 * 1.2 - 1.8))
+    monkeypatch.setattr(ref, 'C_L_PI4', 1.2)
+    st_star = terminal_strouhal(1.0, 1.0, 1e5)     # M = A = 1, Re_f = 1e5 (the defaults)
+    monkeypatch.undo()
     results = []
     for extra in (['--set', 'c_l_pi4=1.2'], ['--constants', yaml_file]):
         result = paper('--out', tmp_path / 'out', '--figures', 'table1', '--json', *extra)
@@ -74,7 +100,7 @@ def test_a_changed_constant_moves_the_results(tmp_path):
     for summary in results:
         assert summary['inputs']['changed_constants'] == {'c_l_pi4': 1.2}
         assert summary['headline']['re_f_star'] == pytest.approx(expected, rel=1e-6)
-        assert summary['headline']['st_star'] != pytest.approx(0.189, abs=1e-3)
+        assert summary['headline']['st_star'] == pytest.approx(st_star, rel=1e-6)
     assert results[0]['headline'] == results[1]['headline']
     with open(tmp_path / 'out' / 'table1.md', encoding='utf-8') as stream:
         assert '8.333' in stream.read()
