@@ -40,9 +40,9 @@ sim: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q test
 
-# Everything without ROS: no rclpy context, no ROS process, no live rig (docs/testing.md, "Marks").
+# No rclpy context, no ROS process, no live rig, nothing slow (docs/testing.md, "Marks").
 test-fast: $(STAMP)
-	$(BIN)/python -m pytest -q test -m "not ros and not live"
+	$(BIN)/python -m pytest -q test -m "not ros and not live and not slow"
 
 # ruff (pinned in requirements-dev.txt) with ruff.toml; test/test_lint.py runs the same check.
 lint: $(STAMP)
