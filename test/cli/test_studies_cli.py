@@ -62,6 +62,7 @@ def test_calibrate_json_yaml_and_figure(tmp_path, monkeypatch, capsys):
     assert json.loads((out / 'fit.json').read_text())['free'] == doc['free']
 
 
+@pytest.mark.slow
 def test_fitted_constants_feed_solve_and_uncertainty(tmp_path, monkeypatch, capsys):
     """The YAML goes into `solve --constants`, the fit into `uncertainty --from-fit`.
     (C_D^{pi/2,HR} = 1.9 here: at 2.0 = 2 C_L^{pi/4} the plate never takes off, Re_f* = inf.)"""
@@ -93,6 +94,7 @@ def test_fitted_constants_feed_solve_and_uncertainty(tmp_path, monkeypatch, caps
     assert (unc / 'uncertainty.png').stat().st_size > 1000
 
 
+@pytest.mark.slow
 def test_sensitivity_global_runs_and_draws_beside_fig5(tmp_path, capsys):
     ranges = tmp_path / 'r.yaml'
     ranges.write_text('c_d_pi2_hr: [1.75, 1.85]\nc_l_i: [4.5, 5.5]\n')

@@ -80,6 +80,7 @@ def fold(request):
     return mass, amplitude, find_fold(mass, amplitude)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('offset', [1e-4, 1e-3, 1e-2, 5e-2])
 def test_both_branches_are_found_just_above_the_fold(fold, offset):
     mass, amplitude, f = fold
@@ -123,6 +124,7 @@ def flight_from_paper_start():
     return terminal_state(1.0, 1.0, 1e4)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('v0', [1e-16, 1e-12, 1e-6])
 def test_tiny_initial_speed_grows_by_the_floquet_rate_to_the_flight_state(
         v0, flight_from_paper_start):

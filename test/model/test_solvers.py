@@ -39,6 +39,7 @@ def fitted_tau_prime(mass, amplitude, re_f, c=AeroConstants(), half_strokes=8, v
     return 1.0 / slope
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('case', [(1, 1, 1e4), (0.1, 10, 1e5), (10, 10, 1e3), (0.1, 0.1, 300),
                                   (1, 1, 40), (10, 3, 3e4), (0.3, 3, 100)])
 def test_terminal_strouhal_matches_long_brute_force_runs(case):
@@ -50,6 +51,7 @@ def test_terminal_strouhal_matches_long_brute_force_runs(case):
     assert float(batch.strouhal) == pytest.approx(brute.strouhal, rel=2e-6)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('case', [(1, 1, 20), (1, 1, 1e4), (0.1, 10, 1e5), (10, 0.1, 30),
                                   (3, 0.3, 22)])
 def test_every_branch_is_a_fixed_point_with_the_right_stability(case):
@@ -68,6 +70,7 @@ def test_every_branch_is_a_fixed_point_with_the_right_stability(case):
         assert branch.strouhal == pytest.approx(2 * case[1] / mean, rel=1e-8)
 
 
+@pytest.mark.slow
 def test_bistable_window_has_an_unstable_and_a_stable_branch_and_brute_force_agrees():
     case = (1.0, 1.0, 20.0)
     slow, fast = flight_branches(*case)

@@ -52,6 +52,7 @@ def small_run(tmp_path_factory):
     return out, result
 
 
+@pytest.mark.slow
 def test_every_figure_and_table_is_written(small_run):
     out, result = small_run
     assert result.returncode == 0, result.stderr
@@ -118,6 +119,7 @@ BAD = [
 ]
 
 
+@pytest.mark.slow
 def test_bad_options_get_one_line_errors(tmp_path):
     procs = [subprocess.Popen([venv_bin('flapping-ros'), 'paper', '--out', str(tmp_path / 'o'),
                                *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

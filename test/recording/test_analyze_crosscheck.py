@@ -87,6 +87,7 @@ def draw(path, seed):
     return truth, missing
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('seed', SEEDS)
 def test_random_recordings(tmp_path, seed):
     truth, missing = draw(tmp_path / 'bag', seed)

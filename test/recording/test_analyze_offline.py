@@ -28,6 +28,7 @@ def synthetic_bag(tmp_path_factory):
     return path
 
 
+@pytest.mark.slow
 def test_every_segment_and_its_st_and_tau(synthetic_bag):
     analysis = analyze_bag(synthetic_bag)
     results = analysis.results
@@ -63,6 +64,7 @@ def test_reset_starts_a_new_segment(tmp_path):
     assert second.tau_fit == pytest.approx(tau_prime(1.0, 1.0, 1e4), rel=0.01)
 
 
+@pytest.mark.slow
 def test_gaps_in_the_samples(tmp_path):
     # A rig that cannot keep up publishes irregularly: gaps of up to 0.18 periods.
     rng = np.random.default_rng(1)
@@ -97,6 +99,7 @@ def test_unsettled_segment_is_said_plainly(tmp_path):
     assert result.model_state == 'flight'
 
 
+@pytest.mark.slow
 def test_command_prints_table_json_csv_and_figures(synthetic_bag, tmp_path, capsys):
     figures = tmp_path / 'figures'
     table = tmp_path / 'table.csv'

@@ -208,6 +208,7 @@ def sampled(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('n', [4, 5, 6, 8, 20])
 def test_samples_per_stroke(sampled, n, capsys, tmp_path):
     table = tmp_path / 'rows.csv'

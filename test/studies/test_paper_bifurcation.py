@@ -20,6 +20,8 @@ from flapping_ros.studies.bifurcation import (
 )
 from flapping_ros.studies.stepwise_sweeps import stepwise_sweep
 
+pytestmark = pytest.mark.slow
+
 
 def reference_map_gap(v, mass, amplitude, re_f):
     """G(v) = P(v) - v by tight solve_ivp on the paper's equations, for v > 0."""

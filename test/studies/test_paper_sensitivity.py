@@ -16,6 +16,8 @@ from flapping_ros.model.constants import PAPER
 from flapping_ros.model.integrate import reference_run, run_until_settled
 from flapping_ros.studies.sensitivity import OUTPUTS, PAPER_ORDER, sensitivity_scores
 
+pytestmark = pytest.mark.slow
+
 STEP = 0.1
 
 

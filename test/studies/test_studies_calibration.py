@@ -126,6 +126,7 @@ def test_bootstrap_is_seeded_and_agrees_with_the_jacobian(monkeypatch):
             pytest.approx(a.standard_errors[name], rel=0.4)
 
 
+@pytest.mark.slow
 def test_free_flight_st_from_solve_ivp_is_fitted_back():
     true = PAPER.replace(c_l_i=4.5)
     rows = [(1.0, 1.0, 1.0e5), (2.0, 0.5, 1.0e4)]

@@ -54,6 +54,7 @@ def serial():
     return _study(None)
 
 
+@pytest.mark.slow
 def test_one_and_two_workers_and_an_external_cluster_agree(serial):
     from distributed import LocalCluster
 

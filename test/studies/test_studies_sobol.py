@@ -43,6 +43,7 @@ def test_constants_without_effect_get_zero_indices():
         assert idx['ST'][2] == pytest.approx(1.0, abs=0.05)
 
 
+@pytest.mark.slow
 def test_low_re_constant_does_not_move_st_at_high_re_f():
     bounds = {'c_l_i': (4.75, 5.25), 'c_d_pi2_lr': (15.0, 25.0)}
     model = ConstantsModel(tuple(bounds), PAPER, re_f=1.0e5, outputs=('st_star',))

@@ -17,6 +17,7 @@ from flapping_ros.studies.uncertainty import (
 from flapping_ros.util.errors import FlappingInputError
 
 
+@pytest.mark.slow
 def test_zero_width_distribution_collapses_onto_terminal_state(tmp_path):
     path = tmp_path / 'dist.yaml'
     path.write_text('c_l_i: {normal: [4.5, 0.0]}\nc_d_pi2_hr: {uniform: [1.9, 1.9]}\n')
