@@ -87,9 +87,15 @@ def draw(path, seed):
     return truth, missing
 
 
+@pytest.fixture(scope='module')
+def answered():
+    """What the draws of this module answered, counted across them (read by the last test)."""
+    return {'st': 0, 'tau': 0, 'stationary': 0, 'undersampled': 0, 'rows': 0, 'seeds': 0}
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize('seed', SEEDS)
-def test_random_recordings(tmp_path, seed):
+def test_random_recordings(tmp_path, seed, answered):
     truth, missing = draw(tmp_path / 'bag', seed)
     analysis = analyze_bag(tmp_path / 'bag')
     stretches = [s for s in truth if s.end_s > s.start_s and s.samples >= 2]
@@ -131,10 +137,8 @@ def test_random_recordings(tmp_path, seed):
     answered['seeds'] += 1
 
 
-answered = {'st': 0, 'tau': 0, 'stationary': 0, 'undersampled': 0, 'rows': 0, 'seeds': 0}
-
-
-def test_the_draws_answered_numbers():
+@pytest.mark.slow
+def test_the_draws_answered_numbers(answered):
     """Not an empty check: across all the draws, St and tau' were given and checked."""
     if answered['seeds'] < len(SEEDS):
         pytest.skip('runs only after every draw above')

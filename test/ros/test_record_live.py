@@ -152,13 +152,15 @@ def test_sigkill_loses_at_most_the_last_second(live_run):
     assert result.returncode == 0, result.stderr
     assert 'was not closed' in result.stderr
     rows = analyze_table(result.stdout)
-    # Killed at t' = 45: the first two stretches of SCHEDULE, the second one cut short. The
-    # change to 1e4 is asked for at t' = 15 and takes effect when the rig gets the call (later
-    # under load), before the kill.
+    # Killed at t' = 45: the first two stretches of SCHEDULE, the second one cut short (what
+    # the kill lost is checked above). The change to 1e4 is asked for at t' = 15 and takes
+    # effect when the rig gets the call (later under load), before the kill.
     assert [(r['run'], r['seg'], float(r['Re_f'])) for r in rows] == [
         ('1', '1', SCHEDULE[0][0]), ('1', '2', SCHEDULE[1][0])], rows
-    assert float(rows[0]['t_from']) == 0.0 and float(rows[0]['t_to']) == float(rows[1]['t_from'])
-    assert SCHEDULE[1][1] <= float(rows[1]['t_from']) < KILL_AT < float(rows[1]['t_to']), rows
+    # K's first samples may come a little after t' = 0 (its subscription matched later).
+    assert 0.0 <= float(rows[0]['t_from']) < SCHEDULE[1][1] <= float(rows[0]['t_to'])
+    assert float(rows[0]['t_to']) == float(rows[1]['t_from']), rows
+    assert SCHEDULE[1][1] <= float(rows[1]['t_from']) < min(KILL_AT, float(rows[1]['t_to']))
     assert rows[0]['state'] == rows[0]['St'] == rows[0]['St_model'] == 'stationary', rows[0]
 
 
