@@ -66,6 +66,7 @@ def _describe(sockets):
     return ', '.join(f'{s.family} {s.address}:{s.port}' for s in sockets)
 
 
+@pytest.mark.slow
 def test_system_default_with_profile_binds_only_loopback(launch, ros_env, tmp_path):
     sockets, odom = _run_rig(launch, ros_env, tmp_path, 'SYSTEM_DEFAULT')
     assert odom > 100, f'DDS did not carry odom from sim to recorder ({odom} messages)'
@@ -75,6 +76,7 @@ def test_system_default_with_profile_binds_only_loopback(launch, ros_env, tmp_pa
             f'{name}: {_describe(found)}'
 
 
+@pytest.mark.slow
 def test_localhost_with_profile_receives_only_on_loopback(launch, ros_env, tmp_path):
     sockets, odom = _run_rig(launch, ros_env, tmp_path, 'LOCALHOST')
     assert odom > 100, f'DDS did not carry odom from sim to recorder ({odom} messages)'

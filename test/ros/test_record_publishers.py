@@ -59,6 +59,7 @@ def _send(process, count, size, total):
     process.wait_for(rf'^sent {total}$', timeout=60)
 
 
+@pytest.mark.slow
 def test_two_publishers_loss_is_exact_per_publisher(launch, publishers, tmp_path):
     from mcap.reader import make_reader
     from rosbags.rosbag2 import Reader

@@ -54,6 +54,7 @@ def test_replay_reproduces_the_recorded_messages(live_run, launch, tmp_path):
     assert bag.topics['/odom'].qos_profiles[0]['durability'] == 'volatile'
 
 
+@pytest.mark.slow
 def test_replay_loop_topic_selection_and_clock(launch, tmp_path):
     writer, t, _, _ = synthetic_bags.write_synthetic_bag(tmp_path / 'small', [(1e4, 0.0, 4.0)])
     recorder = launch([venv_bin('record'), '-o', tmp_path / 'got', '/odom', '/clock',

@@ -25,6 +25,7 @@ def refused_line(process):
     return lines[-1]
 
 
+@pytest.mark.slow
 def test_a_second_rig_of_the_same_name_or_on_the_same_odom_topic_refuses_to_start(
         launch, ros_domain):
     probe = StampProbe(ros_domain)

@@ -200,6 +200,7 @@ def settle_events(probe, count, timeout=10.0):
 
 
 # --- tests ----------------------------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.live
 def test_every_topic_at_the_configured_rate_with_sim_time_stamps(launch, probe):
     p = probe()
@@ -277,6 +278,7 @@ def test_every_topic_at_the_configured_rate_with_sim_time_stamps(launch, probe):
     assert rig.proc.poll() is None
 
 
+@pytest.mark.slow
 @pytest.mark.live
 def test_flight_converges_to_the_strouhal_number_of_the_terminal_state(launch, probe):
     p = probe()
@@ -305,6 +307,7 @@ def test_flight_converges_to_the_strouhal_number_of_the_terminal_state(launch, p
     assert kv['keeping_up'] == 'true' or float(kv['dropped_sim_time']) == 0.0
 
 
+@pytest.mark.slow
 @pytest.mark.live
 def test_trajectory_does_not_depend_on_publish_rate(launch, probe):
     from flapping_ros.rig.engine import LiveRig
@@ -353,6 +356,7 @@ def test_trajectory_does_not_depend_on_publish_rate(launch, probe):
     assert slow.parameters[0][2]['publish_rate_hz'] == 37.0
 
 
+@pytest.mark.slow
 @pytest.mark.live
 def test_forces_are_consistent_with_the_motion(launch, probe):
     p = probe()
@@ -393,6 +397,7 @@ def test_forces_are_consistent_with_the_motion(launch, probe):
     assert worst <= 1e-3 * scale
 
 
+@pytest.mark.slow
 @pytest.mark.live
 def test_re_f_10_stays_stationary(launch, probe):
     from flapping_ros.model.stability import stationary_multiplier
@@ -416,6 +421,7 @@ def test_re_f_10_stays_stationary(launch, probe):
     assert p.diagnostics[-1][2].startswith('stationary')
 
 
+@pytest.mark.slow
 @pytest.mark.live
 def test_live_re_f_and_amplitude_changes_take_effect_as_specified(launch, probe):
     p = probe()
@@ -510,6 +516,7 @@ def test_bad_values_are_refused_while_the_rig_runs_on(launch, probe):
     assert settle_events(p, 2)[2]['re_f'] == 100.0
 
 
+@pytest.mark.slow
 @pytest.mark.live
 def test_pause_and_reset(launch, probe):
     p = probe()
@@ -615,6 +622,7 @@ def _clock_publishers(p):
                   for i in p.node.get_publishers_info_by_topic('/clock'))
 
 
+@pytest.mark.slow
 @pytest.mark.live
 def test_frames_covariance_and_clock_of_rigs_side_by_side(launch, probe):
     root, rig2 = probe(), probe('/rig2')

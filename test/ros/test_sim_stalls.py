@@ -102,6 +102,7 @@ def missing_on_grid(stamps, step_ns=MS):
     return [s for s in range(first, last + 1, step_ns) if s not in received]
 
 
+@pytest.mark.slow
 def test_stalls_up_to_the_catch_up_limit_lose_no_stamp(launch, stamp_probe):
     probe = stamp_probe()
     rig = start_rig(launch)
