@@ -14,15 +14,18 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test', 'benchmarks']),
+    # PEP 561: the package ships its type hints (py.typed marker; not zip-safe for type checkers)
+    package_data={package_name: ['py.typed']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.xml')),
+        ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.xml')
+         + glob('config/*.json')),
         ('share/' + package_name + '/launch', glob('launch/*.launch.py')
          + glob('launch/*.launch.xml')),
     ],
     install_requires=['setuptools'],
-    zip_safe=True,
+    zip_safe=False,
     maintainer='flapping_ros developers',
     maintainer_email='flapping-ros@example.com',
     description='Live simulated heaving-plate flapping rig, MCAP recording and analysis.',
@@ -36,6 +39,7 @@ setup(
             'record = flapping_ros.ros.record_node:main',
             'replay = flapping_ros.ros.replay_node:main',
             'analyze = flapping_ros.cli.analyze:main',
+            'foxglove = flapping_ros.ros.foxglove_bridge:main',
         ],
     },
 )

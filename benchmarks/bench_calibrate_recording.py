@@ -16,10 +16,13 @@ import time
 import numpy as np
 
 from flapping_ros.bag.cdr import compile_decoder
-from flapping_ros.bag.format import BagWriter, TopicInfo, message_definition, open_bag
+from flapping_ros.bag.metadata import TopicInfo
+from flapping_ros.bag.reader import open_bag
+from flapping_ros.bag.writer import BagWriter
 from flapping_ros.model.constants import PAPER
 from flapping_ros.model.dynamics import aero_forces
 from flapping_ros.model.scaling import RigDimensions
+from flapping_ros.ros.message_definitions import message_definition
 from flapping_ros.studies.calibration import CoefficientProblem, calibrate
 from flapping_ros.studies.recording_coefficients import coefficients_from_bag
 
@@ -57,7 +60,7 @@ def write_bag(path, seconds, rate=1000.0, seed=0):
     t = np.arange(n) / rate * rig.frequency
     vxp = 0.2 + 19.8 * t / t[-1]
     vyp = 2 * math.pi * amplitude * np.cos(2 * math.pi * t)
-    lx, ly, dx, dy = aero_forces(vxp, vyp, re_f, amplitude, c)
+    lx, ly, dx, dy = aero_forces(vxp, vyp, re_f=re_f, amplitude=amplitude, constants=c)
     odom, wrench = Odometry(), WrenchStamped()
     for i in range(n):
         ns = int(round(t[i] / rig.frequency * 1e9))

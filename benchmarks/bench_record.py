@@ -125,7 +125,7 @@ def main():
                 process.kill()
                 process.wait()
 
-    from flapping_ros.bag.format import BagReader
+    from flapping_ros.bag.reader import BagReader
     reader = BagReader(bag)
     first, last, count = {}, {}, {}
     for message in reader.messages(list(FAST), in_log_time_order=False):
@@ -159,7 +159,7 @@ def main():
     from mcap.records import Schema
     from mcap_ros2.decoder import DecoderFactory
 
-    from flapping_ros.recording.segments import analyze_bag
+    from flapping_ros.recording.analysis import analyze_bag
     started = time.perf_counter()
     analysis = analyze_bag(bag)
     ours = time.perf_counter() - started

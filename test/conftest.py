@@ -24,8 +24,9 @@ if _venv not in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
         p for p in (_venv, os.environ.get('AMENT_PREFIX_PATH')) if p)
 
 
-#: Fixtures that start ROS processes or rclpy contexts: a test using one must be marked ``ros``.
-ROS_FIXTURES = {'ros_domain', 'ros_env', 'launch', 'live_run'}
+#: Fixtures that start ROS processes: a test using one must be marked ``ros``. (``launch`` and
+#: ``ros_env`` also start processes that are not ROS, e.g. a study: no rule for them.)
+ROS_FIXTURES = {'live_run'}
 
 
 def pytest_collection_modifyitems(config, items):

@@ -38,12 +38,12 @@ def add_arguments(parser):
 def _local(args, c, workers):
     from flapping_ros.studies.sensitivity import sensitivity_scores
 
-    return sensitivity_scores(c, args.mass, args.amplitude, args.re_f, args.step,
+    return sensitivity_scores(args.mass, args.amplitude, args.re_f, constants=c, step=args.step,
                               workers=workers, progress=not args.no_progress)
 
 
 def run(args):
-    from flapping_ros.studies.figures import plot_sobol, save_figure, write_text_atomic
+    from flapping_ros.studies.figures import plot_sobol, save_figure
     from flapping_ros.studies.global_sensitivity import (
         MODEL_OUTPUTS,
         ConstantsModel,
@@ -52,6 +52,7 @@ def run(args):
         sobol_indices,
     )
     from flapping_ros.studies.sensitivity import PAPER_ORDER
+    from flapping_ros.util.figure_files import write_text_atomic
 
     c = constants_from_args(args)
     out = output_folder(args.out)
@@ -59,7 +60,7 @@ def run(args):
         if args.ranges or args.scheduler:
             raise FlappingInputError('--ranges and --scheduler need --global')
         local = _local(args, c, args.workers)
-        path = local.write_csv(os.path.join(out, 'local.csv'), c)
+        path = local.write_csv(os.path.join(out, 'local.csv'), constants=c)
         if args.json:
             print(dumps_json(local.as_dict()))
         else:

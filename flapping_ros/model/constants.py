@@ -7,7 +7,7 @@ Angles are in radians (REP-103); the paper's 15 deg and 5 deg are the defaults.
 import dataclasses
 import math
 
-from flapping_ros.util.errors import FlappingInputError
+from flapping_ros.util.errors import FlappingInputError, first_line, require_finite
 
 # name -> (default, lower bound, upper bound, lower bound inclusive, description)
 CONSTANT_SPECS = {
@@ -46,14 +46,7 @@ def check_constant(name, value):
         known = ', '.join(CONSTANT_SPECS)
         raise FlappingInputError(f'unknown aerodynamic constant {name!r}; known: {known}')
     _, low, high, low_inclusive, description = CONSTANT_SPECS[name]
-    if isinstance(value, bool):
-        raise FlappingInputError(f'{name} must be a number, got {value!r}')
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise FlappingInputError(f'{name} must be a number, got {value!r}') from None
-    if not math.isfinite(number):
-        raise FlappingInputError(f'{name} must be finite, got {value!r}')
+    number = require_finite(name, value)
     below = number < low if low_inclusive else number <= low
     if below or number > high:
         bracket = '[' if low_inclusive else '('
@@ -66,7 +59,32 @@ def check_constant(name, value):
 class AeroConstants:
     """The nine constants of eq. 2.4, validated on construction and immutable.
 
-    Use ``dataclasses.replace(c, c_l_pi4=1.2)`` (or :meth:`replace`) for a variant.
+    Use :meth:`replace` (or ``dataclasses.replace``) for a variant; ``PAPER`` (exported as
+    ``flapping_ros.PAPER_CONSTANTS``) holds the paper's values.
+
+    Parameters
+    ----------
+    alpha_s, delta_s : float
+        Stall angle alpha_S and width delta_S of the stall transition [rad].
+    c_l_i, c_d_0_ft, c_d_0_sf, c_d_i, c_l_pi4, c_d_pi2_hr, c_d_pi2_lr : float
+        C_L^I, C_D^{0,FT}, C_D^{0,SF}, C_D^I, C_L^{pi/4}, C_D^{pi/2,HR}, C_D^{pi/2,LR} [-].
+
+    Raises
+    ------
+    FlappingInputError
+        A value outside its range (:data:`CONSTANT_SPECS`), in one line.
+
+    Examples
+    --------
+    >>> from flapping_ros import AeroConstants, PAPER_CONSTANTS
+    >>> PAPER_CONSTANTS == AeroConstants(), PAPER_CONSTANTS.c_l_pi4
+    (True, 1.0)
+    >>> PAPER_CONSTANTS.replace(c_l_pi4=1.2).c_l_pi4
+    1.2
+    >>> AeroConstants(c_l_i=-1.0)                # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    flapping_ros.util.errors.FlappingInputError: c_l_i = -1 is out of range [0, 100] (...)
     """
 
     alpha_s: float = CONSTANT_SPECS['alpha_s'][0]
@@ -135,8 +153,8 @@ def load_yaml_mapping(path):
     except IsADirectoryError:
         raise FlappingInputError(f'{path}: is a directory, expected a YAML file') from None
     except yaml.YAMLError as exc:
-        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise FlappingInputError(f'{path}: not valid YAML ({first}); fix the file') from None
+        raise FlappingInputError(f'{path}: not valid YAML ({first_line(exc)}); fix the file') \
+            from None
     except (OSError, UnicodeDecodeError) as exc:
         raise FlappingInputError(f'{path}: cannot be read ({exc})') from None
     if data is None:

@@ -64,13 +64,8 @@ def _bounds(names):
     return np.array(low), np.array(high)
 
 
-class CoefficientProblem:
-    """Residuals of eq. 2.4 against measured C_L and C_D (stacked: all C_L, then all C_D)."""
-
-    quantities = ('c_l', 'c_d')
-
-    def __init__(self, data):
-        self.data = data
+class _DataProblem:
+    """What both problems share: the data rows and whether they carry uncertainties."""
 
     @property
     def n_rows(self):
@@ -80,12 +75,21 @@ class CoefficientProblem:
     def has_sigmas(self):
         return self.data.has_sigmas
 
+
+class CoefficientProblem(_DataProblem):
+    """Residuals of eq. 2.4 against measured C_L and C_D (stacked: all C_L, then all C_D)."""
+
+    quantities = ('c_l', 'c_d')
+
+    def __init__(self, data):
+        self.data = data
+
     def model(self, c, rows=None):
         """(C_L, C_D) of eq. 2.4 at the data's (alpha, Re) for constants ``c``."""
         d = self.data
         rows = slice(None) if rows is None else rows
-        return (lift_coefficient(d.alpha[rows], d.re[rows], c),
-                drag_coefficient(d.alpha[rows], d.re[rows], c))
+        return (lift_coefficient(d.alpha[rows], d.re[rows], constants=c),
+                drag_coefficient(d.alpha[rows], d.re[rows], constants=c))
 
     def residuals(self, c, rows=None):
         """(weighted, raw) residual vectors, data - model; weighted = raw / sigma if given."""
@@ -99,7 +103,7 @@ class CoefficientProblem:
         return raw / sigma, raw
 
 
-class FlightProblem:
+class FlightProblem(_DataProblem):
     """Residuals of the terminal-state solver's U' or St against free-flight measurements.
 
     The model is :func:`flapping_ros.model.return_map.terminal_states_batch` (from v_x'(0) = 0.01).
@@ -115,20 +119,12 @@ class FlightProblem:
         from flapping_ros.model.return_map import SPEED_RANGE, steps_needed
 
         self.data = data
-        steps = np.array([steps_needed(SPEED_RANGE[1] * a, m, a, r, prior) for m, a, r in
+        steps = np.array([steps_needed(SPEED_RANGE[1] * a, m, a, r, constants=prior) for m, a, r in
                           zip(data.mass, data.amplitude, data.re_f)], dtype=float)
         # 1.5x margin where stiffness (not the 200-step floor) sets the count
         steps = np.where(steps > 200, 1.5 * steps, 200.0)
         level = np.ceil(np.log2(steps / 200.0)).astype(int)
         self.steps = 200 * 2 ** level
-
-    @property
-    def n_rows(self):
-        return len(self.data)
-
-    @property
-    def has_sigmas(self):
-        return self.data.has_sigmas
 
     def model(self, c, rows=None):
         """The model's U' or St (whichever the data give) at each row."""
@@ -140,7 +136,7 @@ class FlightProblem:
         for steps in np.unique(self.steps[rows]):
             pick = np.nonzero(self.steps[rows] == steps)[0]
             r = rows[pick]
-            batch = terminal_states_batch(d.mass[r], d.amplitude[r], d.re_f[r], c,
+            batch = terminal_states_batch(d.mass[r], d.amplitude[r], d.re_f[r], constants=c,
                                           n_steps=int(steps))
             if d.target == 'u_prime':
                 value = np.where(np.isfinite(batch.mean_speed), batch.mean_speed, 0.0)

@@ -14,7 +14,7 @@ import os
 import pytest
 from helpers import bag_damage
 
-from flapping_ros.bag.format import BagReader
+from flapping_ros.bag.reader import BagReader
 from flapping_ros.cli import main as cli
 from flapping_ros.ros import replay_node
 from flapping_ros.util.errors import FlappingInputError
@@ -148,7 +148,7 @@ def _no_parameter_events(chunk, parameters_channel):
 @pytest.mark.slow
 def test_one_flipped_bit_in_a_rig_recording_every_other_chunk_is_analysed(live_run, tmp_path,
                                                                            capsys):
-    from flapping_ros.recording.segments import analyze_bag
+    from flapping_ros.recording.analysis import analyze_bag
 
     source = live_run['full']
     (mcap_path,) = source.glob('*.mcap')

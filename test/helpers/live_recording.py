@@ -16,7 +16,7 @@ from helpers.processes import (
     venv_bin,
     with_process_tails,
 )
-from helpers.sim_driver import Driver
+from helpers.sim_driver import DRIVER_ERRORS, Driver
 
 RTF = 20.0
 SCHEDULE = [(10.0, 0.0), (1e4, 15.0), (300.0, 75.0)]    # (re_f, from t' = sim seconds)
@@ -69,7 +69,7 @@ def record_live_run(root):
         killed.wait(10)
         return {'root': root, 'full': root / 'full', 'killed': root / 'killed',
                 'kill_ns': kill_ns, 'recorder': recorder.output, 'sim': sim.output}
-    except AssertionError as error:
+    except DRIVER_ERRORS as error:
         raise with_process_tails(error, started) from None
     finally:
         driver.close()

@@ -8,7 +8,7 @@ from helpers.processes import installed_env
 
 pytestmark = pytest.mark.slow
 
-EXECUTABLES = ('sim', 'record', 'replay', 'analyze', 'flapping-ros')
+EXECUTABLES = ('sim', 'record', 'replay', 'analyze', 'foxglove', 'flapping-ros')
 
 
 def test_ament_index_marker_and_package_share(colcon_install):
@@ -19,6 +19,7 @@ def test_ament_index_marker_and_package_share(colcon_install):
     assert (colcon_install / 'share' / 'flapping_ros' / 'config' / 'aero_constants.yaml').is_file()
     share = colcon_install / 'share' / 'flapping_ros'
     assert (share / 'config' / 'fastdds_localhost.xml').is_file()
+    assert (share / 'config' / 'foxglove_layout.json').is_file()
     for name in ('rig.launch.py', 'rig.launch.xml'):   # where `ros2 launch flapping_ros` looks
         assert (colcon_install / 'share' / 'flapping_ros' / 'launch' / name).is_file(), name
 
@@ -55,3 +56,10 @@ def test_installed_command_runs_from_the_install_tree(colcon_install):
                          capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2
     assert len(bad.stderr.strip().splitlines()) == 1 and 'error' in bad.stderr
+
+
+def test_type_hint_marker_is_installed_next_to_the_package(colcon_install):
+    # PEP 561: type checkers use the installed package's hints only if py.typed ships with it.
+    markers = sorted(colcon_install.glob('lib/python*/site-packages/flapping_ros/py.typed'))
+    assert len(markers) == 1, sorted(p.name for p in colcon_install.rglob('py.typed'))
+    assert (markers[0].parent / '__init__.py').is_file()

@@ -16,7 +16,7 @@ from helpers import inprocess_rig as ip
 
 from flapping_ros.model.return_map import terminal_state
 from flapping_ros.model.stability import tau_prime
-from flapping_ros.recording.segments import analyze_bag
+from flapping_ros.recording.analysis import analyze_bag
 from flapping_ros.util.errors import FlappingInputError
 
 SEEDS = range(8)
@@ -34,7 +34,7 @@ def _start_values(rng):
                            mass=float(rng.choice(MASS)),
                            publish_rate_hz=float(rng.choice(SAMPLES_PER_STROKE)))
         try:
-            ip.SimSettings(values)
+            ip.SimSettings.from_mapping(values)
             return values
         except FlappingInputError:
             continue

@@ -16,7 +16,7 @@ from helpers.tables import analyze_table
 from flapping_ros.cli import main as cli
 from flapping_ros.model.return_map import terminal_state
 from flapping_ros.model.stability import tau_prime
-from flapping_ros.recording.segments import analyze_bag
+from flapping_ros.recording.analysis import analyze_bag
 
 SCHEDULE = [(10.0, 0.0, 20.0), (1e4, 20.0, 100.0), (300.0, 100.0, 150.0)]
 
@@ -170,7 +170,9 @@ def _bad_inputs(tmp_path, synthetic_bag):
     from rclpy.serialization import serialize_message
     from std_msgs.msg import String
 
-    from flapping_ros.bag.format import BagWriter, TopicInfo, message_definition
+    from flapping_ros.bag.metadata import TopicInfo
+    from flapping_ros.bag.writer import BagWriter
+    from flapping_ros.ros.message_definitions import message_definition
 
     good = next(synthetic_bag.glob('*.mcap')).read_bytes()
     cases = {'missing': (tmp_path / 'nothing_here', 'no such file or directory')}

@@ -14,7 +14,7 @@ from flapping_ros.model.integrate import PAPER_INITIAL_SPEED, reference_run
 from flapping_ros.model.scaling import RigDimensions
 from flapping_ros.rig.engine import LiveRig
 from flapping_ros.rig.frames import default_frame_prefix
-from flapping_ros.rig.pacing import RealTimeSchedule
+from flapping_ros.rig.pacing import CATCH_UP_LIMIT, RealTimeSchedule
 from flapping_ros.rig.settings import SIM_PARAMETERS, SimSettings
 from flapping_ros.rig.stroke_average import StrokeAverage
 from flapping_ros.util.errors import FlappingInputError
@@ -24,11 +24,11 @@ from flapping_ros.util.errors import FlappingInputError
 def test_defaults_are_the_papers_and_the_rig_dimensions():
     s = SimSettings()
     for name, spec in CONSTANT_SPECS.items():
-        assert s[name] == spec[0]
+        assert getattr(s, name) == spec[0]
     assert s.constants == PAPER
     assert s.rig == RigDimensions()
-    assert s['initial_speed'] == 0.01 == PAPER_INITIAL_SPEED
-    assert (s['mass'], s['amplitude']) == (1.0, 1.0)
+    assert s.initial_speed == 0.01 == PAPER_INITIAL_SPEED
+    assert (s.mass, s.amplitude) == (1.0, 1.0)
     assert s.steps_per_period == 1000
     for spec in SIM_PARAMETERS.values():
         if spec.kind == 'float':
@@ -40,13 +40,13 @@ def test_defaults_are_the_papers_and_the_rig_dimensions():
     ('/', ''), ('', ''), ('/rig2', 'rig2/'), ('/a/b', 'a/b/'), ('/rig2/', 'rig2/')])
 def test_frame_prefix_follows_the_namespace(namespace, prefix):
     assert default_frame_prefix(namespace) == prefix
-    assert SimSettings({'frame_prefix': prefix})['frame_prefix'] == prefix
+    assert SimSettings(frame_prefix=prefix).frame_prefix == prefix
 
 
 def test_covariances_and_frame_prefix_defaults():
     s = SimSettings()
-    assert (s['pose_covariance'], s['twist_covariance'], s['frame_prefix']) == (1e-9, 1e-9, '')
-    assert SimSettings().replace(pose_covariance=1e-300)['pose_covariance'] == 1e-300
+    assert (s.pose_covariance, s.twist_covariance, s.frame_prefix) == (1e-9, 1e-9, '')
+    assert SimSettings().replace(pose_covariance=1e-300).pose_covariance == 1e-300
     assert SIM_PARAMETERS['frame_prefix'].read_only and SIM_PARAMETERS['publish_clock'].read_only
 
 
@@ -77,11 +77,11 @@ def test_bad_values_raise_one_clear_line(name, value, words):
 
 def test_integers_are_accepted_as_floats_and_lower_bounds_follow_the_constants():
     s = SimSettings().replace(re_f=100, publish_rate_hz=250)
-    assert s['re_f'] == 100.0 and isinstance(s['re_f'], float)
-    assert SimSettings().replace(c_l_i=0.0)['c_l_i'] == 0.0     # inclusive lower bound
+    assert s.re_f == 100.0 and isinstance(s.re_f, float)
+    assert SimSettings().replace(c_l_i=0.0).c_l_i == 0.0     # inclusive lower bound
     assert SimSettings().replace(dt=0.002).steps_per_period == 500
     # A light plate is fine with a finer step:
-    assert SimSettings().replace(dt=2e-4, mass=1e-3)['mass'] == 1e-3
+    assert SimSettings().replace(dt=2e-4, mass=1e-3).mass == 1e-3
 
 
 # --- pacing ---------------------------------------------------------------------------------
@@ -143,13 +143,13 @@ def test_fixed_steps_match_solve_ivp_through_re_f_and_amplitude_changes():
     advance_to(rig, 1300)
     record()
     assert not rig.request(settings.replace(re_f=300.0, amplitude=0.5))  # waits
-    assert rig.pending_amplitude == 0.5 and rig.effective['amplitude'] == 1.0
+    assert rig.pending_amplitude == 0.5 and rig.effective.amplitude == 1.0
     advance_to(rig, 1999)
     record()
-    assert rig.effective['amplitude'] == 1.0
+    assert rig.effective.amplitude == 1.0
     events = advance_to(rig, 2000)
     assert [(e.kind, e.steps, e.stamp_ns) for e in events] == [('amplitude', 2000, 2 * 10**9)]
-    assert rig.effective['amplitude'] == 0.5 and rig.pending_amplitude is None
+    assert rig.effective.amplitude == 0.5 and rig.pending_amplitude is None
     assert abs(rig.sample().position_m[1]) < 1e-15          # heave continuous: y = 0 there
     advance_to(rig, 3500)
     record()
@@ -214,3 +214,51 @@ def test_stroke_average_and_strouhal():
     avg.restart(7, 0.0)
     avg.stroke_start(8, 0.0)
     assert avg.strouhal(1.0) == math.inf
+
+
+# --- the pacing loop's decisions (Pacer, on a fake wall clock) ---------------------------------
+def _pacer(publish_rate_hz=100.0):
+    from flapping_ros.rig.pacing import Pacer
+    rig = LiveRig(SimSettings(publish_rate_hz=publish_rate_hz))   # dt 1e-3, f 1 Hz: 1000 steps/s
+    wall = [0.0]
+    return Pacer(rig, 0.0, step_cost=1e-9, clock=lambda: wall[0]), rig, wall
+
+
+def test_pacer_publishes_each_tick_at_the_step_due_at_its_deadline():
+    pacer, rig, wall = _pacer()
+    stamps = []
+    for k in range(50):          # woken up 3 ms late on every tick: stamps still on the grid
+        wall[0] = 0.01 * k + 0.003
+        tick = pacer.tick(wall[0])
+        assert tick.dropped is None and tick.deadline == pytest.approx(0.01 * k)
+        stamps.append(tick.sample.steps)
+        assert pacer.tick(wall[0]).sample is None     # the next tick is not due yet
+    assert stamps == [10 * k for k in range(50)]      # 10 steps per 10 ms tick, exactly
+
+
+def test_pacer_catches_up_a_short_stall_and_drops_a_long_one():
+    pacer, rig, wall = _pacer()
+    wall[0] = 0.0
+    pacer.tick(0.0)
+    wall[0] = 0.5            # a 0.5 s stall (< CATCH_UP_LIMIT): every missed tick, in order
+    steps = [pacer.tick(0.5).sample.steps for _ in range(50)]
+    assert steps == [10 * k for k in range(1, 51)] and pacer.schedule.dropped_steps == 0
+    assert pacer.tick(0.5).sample is None
+    wall[0] = 0.5 + CATCH_UP_LIMIT + 0.5     # beyond the limit: given up, counted, no jump
+    tick = pacer.tick(wall[0])
+    lag, stamp_ns, dropped = tick.dropped
+    # Due at 2.0 s: step 2000; the rig stands at 500: 1.5 s behind, 1500 steps given up.
+    assert lag == pytest.approx(1.5, abs=1e-9) and tick.sample is None
+    assert stamp_ns == rig.stamp_ns() and dropped == pacer.schedule.dropped_steps == 1500
+    assert pacer.window.dropped == 1500 and rig.steps == 500
+    assert pacer.tick(wall[0]).sample is None         # (the state at 500 went out already)
+    wall[0] += 0.01
+    assert pacer.tick(wall[0]).sample.steps == 510    # on from where it stood: no stamp skipped
+
+
+def test_pacer_has_no_ticks_while_paused():
+    pacer, rig, wall = _pacer()
+    pacer.tick(0.0)
+    wall[0] = 0.305
+    assert pacer.tick(0.305, paused=True).sample is None and rig.steps == 0
+    assert pacer.grid.deadline > 0.305

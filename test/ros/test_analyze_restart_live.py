@@ -18,7 +18,7 @@ from helpers.processes import (
     venv_bin,
     with_process_tails,
 )
-from helpers.sim_driver import Driver
+from helpers.sim_driver import DRIVER_ERRORS, Driver
 
 from flapping_ros.model.return_map import terminal_state
 from flapping_ros.model.stability import tau_prime
@@ -69,7 +69,7 @@ def restarted_live(tmp_path_factory):
         recorder.signal(signal.SIGTERM)
         assert recorder.wait(30) == 0, recorder.output
         return root / 'bag'
-    except AssertionError as error:
+    except DRIVER_ERRORS as error:
         raise with_process_tails(error, started) from None
     finally:
         driver.close()

@@ -23,7 +23,7 @@ from helpers.live_recording import FAST_TOPICS, KILL_AT, SCHEDULE
 from helpers.processes import venv_bin
 from helpers.tables import analyze_table, record_table
 
-from flapping_ros.bag.format import BagReader
+from flapping_ros.bag.reader import BagReader
 
 pytestmark = pytest.mark.ros
 

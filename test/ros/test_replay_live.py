@@ -12,7 +12,7 @@ from helpers import synthetic_bags
 from helpers.processes import venv_bin
 
 from flapping_ros.bag.cdr import compile_decoder
-from flapping_ros.bag.format import BagReader
+from flapping_ros.bag.reader import BagReader
 from flapping_ros.ros import replay_node
 
 pytestmark = pytest.mark.ros
