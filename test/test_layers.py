@@ -1,9 +1,10 @@
 """The package's layers (issue 8, item 2): what each subpackage of flapping_ros may import.
 
-Lowest first: util < model < rig, bag < recording < studies < paper < ros < cli. A module
-imports only from its own layer or a lower one; rig and bag are side by side (neither imports
-the other). Only ros/ imports ROS libraries (rclpy, rosidl_*, ament_index_python, rcl_interfaces,
-``*_msgs`` / ``*_srvs`` ...), at module level or inside a function. cli/ may import ros/ only
+Lowest first: util < model < rig, bag < recording, live_view < studies < paper < ros < cli. A
+module imports only from its own layer or a lower one; rig and bag, recording and live_view are
+side by side (neither imports the other). Only ros/ imports ROS libraries (rclpy, rosidl_*,
+ament_index_python, rcl_interfaces, ``*_msgs`` / ``*_srvs`` ...), at module level or inside a
+function. cli/ may import ros/ only
 inside a function (the one that runs a node); nothing below cli/ imports cli/.
 
 Two independent checks: every module outside ros/ is imported in a fresh interpreter with the
@@ -23,8 +24,9 @@ import pytest
 PACKAGE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
                        'flapping_ros')
 #: layer -> rank; a module may import from a layer of lower rank, or from its own layer.
-RANK = {'util': 0, 'model': 1, 'rig': 2, 'bag': 2, 'recording': 3, 'studies': 4, 'paper': 5,
-        'ros': 6, 'cli': 7}
+#: live_view (the Foxglove view, ROS-free: foxglove SDK, bag, model) sits beside recording.
+RANK = {'util': 0, 'model': 1, 'rig': 2, 'bag': 2, 'recording': 3, 'live_view': 3, 'studies': 4,
+        'paper': 5, 'ros': 6, 'cli': 7}
 #: Blocked by name in the import run, as issue 8 asks.
 BLOCKED = ('rclpy', 'rosidl_runtime_py', 'ament_index_python')
 _ROS_NAMES = {'rclpy', 'ament_index_python', 'rcl_interfaces', 'builtin_interfaces', 'std_srvs',
@@ -93,10 +95,11 @@ def imports(source, module):
 def violations(modules, read=lambda path: open(path, encoding='utf-8').read()):
     """One line per import that breaks the layer rules, ``path:line: what is wrong``."""
     out = []
+    unknown = sorted({layer for _, layer, _ in modules if layer is not None and layer not in RANK})
+    out.extend(f'flapping_ros/{layer}/ is not a layer of test_layers.RANK: give it its place in '
+               'the order' for layer in unknown)
     for module, layer, path in modules:
-        if layer is not None and layer not in RANK:
-            out.append(f'{path}: flapping_ros/{layer}/ is not a layer of test_layers.RANK; '
-                       'give it its place in the order')
+        if layer in unknown:
             continue
         name = module + '.__init__' if path.endswith('__init__.py') else module
         for target, line, lazy in imports(read(path), name):
@@ -114,6 +117,8 @@ def violations(modules, read=lambda path: open(path, encoding='utf-8').read()):
             if not rest or rest[0] == '__version__':
                 continue
             target_layer = rest[0]
+            if target_layer in unknown:
+                continue
             if target_layer not in RANK:
                 if layer is not None and target_layer != layer:
                     out.append(f'{where}: imports {target} (the top-level API) {how}; '
