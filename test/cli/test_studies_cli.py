@@ -178,6 +178,7 @@ def _solve_ivp_strouhal(mass, amplitude, re_f, c, strokes=12):
     return 2.0 * amplitude / u_last
 
 
+@pytest.mark.slow
 def test_calibrate_flight_csv_through_the_cli(tmp_path, capsys):
     """Free-flight St from solve_ivp at C_L^I = 4.5 with seeded 0.1 % noise (and that sigma)
     is fitted back through `calibrate flight --json` within 3 standard errors."""

@@ -3,6 +3,7 @@ no worker left behind, after a normal exit and after SIGTERM in the middle of th
 import signal
 
 import psutil
+import pytest
 from helpers.processes import venv_bin
 
 NOISE = ('leaked semaphore', 'resource_tracker', 'Traceback')
@@ -22,6 +23,7 @@ def _gone(children, timeout=60):
     return alive
 
 
+@pytest.mark.slow
 def test_normal_exit_has_no_semaphore_warning(tmp_path, launch):
     study = launch(_uncertainty(tmp_path, 16, progress=False))  # 2 tasks: the cluster starts
     assert study.wait(300) == 0, study.output
@@ -30,6 +32,7 @@ def test_normal_exit_has_no_semaphore_warning(tmp_path, launch):
     assert (tmp_path / 'u' / 'bands.csv').is_file()
 
 
+@pytest.mark.slow
 def test_sigterm_closes_the_cluster_without_leaks(tmp_path, launch):
     study = launch(_uncertainty(tmp_path, 64, progress=True))
     study.wait_for(r'uncertainty \[', timeout=240)  # drawn once the workers have the tasks
