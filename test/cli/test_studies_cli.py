@@ -6,7 +6,7 @@ import subprocess
 import numpy as np
 import paper_reference as ref
 import pytest
-from conftest import venv_bin
+from helpers.processes import venv_bin
 
 from flapping_ros.cli import main as cli
 from flapping_ros.model.constants import PAPER, AeroConstants
@@ -62,6 +62,7 @@ def test_calibrate_json_yaml_and_figure(tmp_path, monkeypatch, capsys):
     assert json.loads((out / 'fit.json').read_text())['free'] == doc['free']
 
 
+@pytest.mark.slow
 def test_fitted_constants_feed_solve_and_uncertainty(tmp_path, monkeypatch, capsys):
     """The YAML goes into `solve --constants`, the fit into `uncertainty --from-fit`.
     (C_D^{pi/2,HR} = 1.9 here: at 2.0 = 2 C_L^{pi/4} the plate never takes off, Re_f* = inf.)"""
@@ -93,6 +94,7 @@ def test_fitted_constants_feed_solve_and_uncertainty(tmp_path, monkeypatch, caps
     assert (unc / 'uncertainty.png').stat().st_size > 1000
 
 
+@pytest.mark.slow
 def test_sensitivity_global_runs_and_draws_beside_fig5(tmp_path, capsys):
     ranges = tmp_path / 'r.yaml'
     ranges.write_text('c_d_pi2_hr: [1.75, 1.85]\nc_l_i: [4.5, 5.5]\n')
@@ -176,6 +178,7 @@ def _solve_ivp_strouhal(mass, amplitude, re_f, c, strokes=12):
     return 2.0 * amplitude / u_last
 
 
+@pytest.mark.slow
 def test_calibrate_flight_csv_through_the_cli(tmp_path, capsys):
     """Free-flight St from solve_ivp at C_L^I = 4.5 with seeded 0.1 % noise (and that sigma)
     is fitted back through `calibrate flight --json` within 3 standard errors."""

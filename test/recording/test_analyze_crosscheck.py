@@ -10,9 +10,9 @@ stroke start (St within 1 %), the Floquet tau' (within 2 %), the driver's count 
 (exact). A row may instead say why it has no number (undersampled, not settled, no linear
 regime); the draw as a whole must answer enough rows that the check is not empty.
 """
-import inprocess_rig as ip
 import numpy as np
 import pytest
+from helpers import inprocess_rig as ip
 
 from flapping_ros.model.return_map import terminal_state
 from flapping_ros.model.stability import tau_prime
@@ -87,8 +87,15 @@ def draw(path, seed):
     return truth, missing
 
 
+@pytest.fixture(scope='module')
+def answered():
+    """What the draws of this module answered, counted across them (read by the last test)."""
+    return {'st': 0, 'tau': 0, 'stationary': 0, 'undersampled': 0, 'rows': 0, 'seeds': 0}
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize('seed', SEEDS)
-def test_random_recordings(tmp_path, seed):
+def test_random_recordings(tmp_path, seed, answered):
     truth, missing = draw(tmp_path / 'bag', seed)
     analysis = analyze_bag(tmp_path / 'bag')
     stretches = [s for s in truth if s.end_s > s.start_s and s.samples >= 2]
@@ -130,10 +137,8 @@ def test_random_recordings(tmp_path, seed):
     answered['seeds'] += 1
 
 
-answered = {'st': 0, 'tau': 0, 'stationary': 0, 'undersampled': 0, 'rows': 0, 'seeds': 0}
-
-
-def test_the_draws_answered_numbers():
+@pytest.mark.slow
+def test_the_draws_answered_numbers(answered):
     """Not an empty check: across all the draws, St and tau' were given and checked."""
     if answered['seeds'] < len(SEEDS):
         pytest.skip('runs only after every draw above')

@@ -1,6 +1,7 @@
 """``flapping-ros analyze`` on synthetic bags (no ROS graph) and on every kind of bad input.
 
-The synthetic recording is integrated with scipy's solve_ivp at rtol 1e-10 (rig_recording), so
+The synthetic recording is integrated with scipy's solve_ivp at rtol 1e-10
+(helpers/synthetic_bags.py), so
 the St and tau' the analysis extracts from it are compared with the model's return map and
 Floquet exponent, computed independently of that data.
 """
@@ -9,7 +10,8 @@ import struct
 
 import numpy as np
 import pytest
-import rig_recording
+from helpers import synthetic_bags
+from helpers.tables import analyze_table
 
 from flapping_ros.cli import main as cli
 from flapping_ros.model.return_map import terminal_state
@@ -22,10 +24,11 @@ SCHEDULE = [(10.0, 0.0, 20.0), (1e4, 20.0, 100.0), (300.0, 100.0, 150.0)]
 @pytest.fixture(scope='module')
 def synthetic_bag(tmp_path_factory):
     path = tmp_path_factory.mktemp('analyze') / 'synthetic'
-    rig_recording.write_synthetic_bag(path, SCHEDULE)
+    synthetic_bags.write_synthetic_bag(path, SCHEDULE)
     return path
 
 
+@pytest.mark.slow
 def test_every_segment_and_its_st_and_tau(synthetic_bag):
     analysis = analyze_bag(synthetic_bag)
     results = analysis.results
@@ -52,7 +55,7 @@ def test_every_segment_and_its_st_and_tau(synthetic_bag):
 
 def test_reset_starts_a_new_segment(tmp_path):
     # Same parameters republished at t' = 30 with the plate back at rest: the rig's ~/reset.
-    rig_recording.write_synthetic_bag(tmp_path / 'reset',
+    synthetic_bags.write_synthetic_bag(tmp_path / 'reset',
                                       [(1e4, 0.0, 30.0), (1e4, 30.0, 44.0, 'reset')])
     first, second = analyze_bag(tmp_path / 'reset').results
     assert (first.cause, second.cause) == ('start', 'reset')
@@ -61,6 +64,7 @@ def test_reset_starts_a_new_segment(tmp_path):
     assert second.tau_fit == pytest.approx(tau_prime(1.0, 1.0, 1e4), rel=0.01)
 
 
+@pytest.mark.slow
 def test_gaps_in_the_samples(tmp_path):
     # A rig that cannot keep up publishes irregularly: gaps of up to 0.18 periods.
     rng = np.random.default_rng(1)
@@ -75,7 +79,7 @@ def test_gaps_in_the_samples(tmp_path):
         mask[[0, -1]] = True
         return mask
 
-    _, t, _, _ = rig_recording.write_synthetic_bag(tmp_path / 'gaps', [
+    _, t, _, _ = synthetic_bags.write_synthetic_bag(tmp_path / 'gaps', [
         (1e4, 0.0, 50.0), (300.0, 50.0, 80.0)], keep=keep)
     assert np.diff(t).max() > 0.15
     takeoff, slower = analyze_bag(tmp_path / 'gaps').results
@@ -87,7 +91,7 @@ def test_gaps_in_the_samples(tmp_path):
 
 def test_unsettled_segment_is_said_plainly(tmp_path):
     # 12 periods at Re_f = 1e4 from rest: still in the exponential growth at the end.
-    rig_recording.write_synthetic_bag(tmp_path / 'short', [(1e4, 0.0, 12.0)])
+    synthetic_bags.write_synthetic_bag(tmp_path / 'short', [(1e4, 0.0, 12.0)])
     (result,) = analyze_bag(tmp_path / 'short').results
     assert not result.settled and result.state == 'not settled'
     assert 'not settled' in result.settle_note
@@ -95,6 +99,7 @@ def test_unsettled_segment_is_said_plainly(tmp_path):
     assert result.model_state == 'flight'
 
 
+@pytest.mark.slow
 def test_command_prints_table_json_csv_and_figures(synthetic_bag, tmp_path, capsys):
     figures = tmp_path / 'figures'
     table = tmp_path / 'table.csv'
@@ -116,11 +121,25 @@ def test_command_prints_table_json_csv_and_figures(synthetic_bag, tmp_path, caps
     code = cli.main(['analyze', str(synthetic_bag), '--no-figures', '-q'])
     out = capsys.readouterr()
     assert code == 0
-    assert 'stationary' in out.out and 'flight' in out.out and 'starts in flight' in out.out
+    rows = analyze_table(out.out)
+    assert [(float(r['Re_f']), float(r['t_from']), float(r['t_to'])) for r in rows] == SCHEDULE
+    assert [(r['A'], r['M'], r['run'], r['seg']) for r in rows] == [
+        ('1', '1', '1', '1'), ('1', '1', '1', '2'), ('1', '1', '1', '3')]
+    assert [r['state'] for r in rows] == ['stationary', 'flight', 'flight']
+    assert rows[0]['St'] == rows[0]['St_model'] == 'stationary' and rows[0]['Re_U'] == '0'
+    assert float(rows[0]['tau_fit']) == pytest.approx(tau_prime(1.0, 1.0, 10.0), rel=0.01)
+    assert float(rows[1]['tau_fit']) == pytest.approx(tau_prime(1.0, 1.0, 1e4), rel=0.01)
+    assert rows[2]['tau_fit'] == '-'                    # entered in flight: said in a note
+    for row, (re_f, _, _) in zip(rows[1:], SCHEDULE[1:]):   # 4 significant digits printed
+        reference = terminal_state(1.0, 1.0, re_f).branch
+        assert float(row['St']) == pytest.approx(reference.strouhal, rel=3e-3), row
+        assert float(row['Re_U']) == pytest.approx(reference.re_u, rel=3e-3), row
+    notes = out.out.split('\nnotes:\n', 1)[1].splitlines()
+    assert any(n.startswith('  segment 3: ') and 'starts in flight' in n for n in notes), notes
 
 
 def test_killed_recording_is_analysed_up_to_the_tear(tmp_path, capsys):
-    writer, t, _, _ = rig_recording.write_synthetic_bag(
+    writer, t, _, _ = synthetic_bags.write_synthetic_bag(
         tmp_path / 'killed', [(1e4, 0.0, 60.0)], close=False)
     # What a SIGKILL leaves: the flushed chunks, then half a chunk record.
     with open(writer.path, 'ab') as stream:
@@ -177,7 +196,7 @@ def _bad_inputs(tmp_path, synthetic_bag):
     cases['every chunk corrupt'] = (tmp_path / 'corrupt.mcap', 'no message can be read')
     # A valid ROS 2 bag of something else.
     other = BagWriter(tmp_path / 'chatter')
-    other.add_topic(TopicInfo('/chatter', 'std_msgs/msg/String', [rig_recording.RELIABLE], '',
+    other.add_topic(TopicInfo('/chatter', 'std_msgs/msg/String', [synthetic_bags.RELIABLE], '',
                               *message_definition('std_msgs/msg/String')))
     for i in range(10):
         other.write('/chatter', serialize_message(String(data=f'hello {i}')), 10 + i, 10 + i)
@@ -185,7 +204,7 @@ def _bad_inputs(tmp_path, synthetic_bag):
     cases['unrelated bag'] = (tmp_path / 'chatter', 'no rig topics')
     # The rig's odom but not its parameters.
     partial = BagWriter(tmp_path / 'odom_only')
-    partial.add_topic(TopicInfo('/odom', 'nav_msgs/msg/Odometry', [rig_recording.RELIABLE],
+    partial.add_topic(TopicInfo('/odom', 'nav_msgs/msg/Odometry', [synthetic_bags.RELIABLE],
                                 '', *message_definition('nav_msgs/msg/Odometry')))
     partial.close()
     cases['no rig/parameters'] = (tmp_path / 'odom_only', 'no rig/parameters topic')

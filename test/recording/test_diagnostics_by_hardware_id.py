@@ -8,8 +8,8 @@ to the wrong run shows as the wrong count.
 """
 import json
 
-import inprocess_rig as ip
 import pytest
+from helpers import inprocess_rig as ip
 
 from flapping_ros.cli import main as cli
 

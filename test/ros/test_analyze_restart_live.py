@@ -11,11 +11,19 @@ import signal
 import subprocess
 
 import pytest
-import rig_live
-from conftest import ManagedProcess, next_domain_id, venv_bin, with_process_tails
+from helpers.processes import (
+    ManagedProcess,
+    child_env,
+    next_domain_id,
+    venv_bin,
+    with_process_tails,
+)
+from helpers.sim_driver import DRIVER_ERRORS, Driver
 
 from flapping_ros.model.return_map import terminal_state
 from flapping_ros.model.stability import tau_prime
+
+pytestmark = [pytest.mark.ros, pytest.mark.live, pytest.mark.slow]
 
 RTF = 10.0
 
@@ -37,7 +45,7 @@ def _run_to(driver, seconds):
 def restarted_live(tmp_path_factory):
     root = tmp_path_factory.mktemp('restart_live')
     domain = next_domain_id()
-    env = rig_live.child_env(domain)
+    env = child_env(domain)
     started = []
 
     def start(cmd):
@@ -45,7 +53,7 @@ def restarted_live(tmp_path_factory):
         started.append(process)
         return process
 
-    driver = rig_live.Driver(domain)
+    driver = Driver(domain)
     try:
         recorder = start([venv_bin('record'), '-o', 'bag'])
         recorder.wait_for('recording to')
@@ -61,7 +69,7 @@ def restarted_live(tmp_path_factory):
         recorder.signal(signal.SIGTERM)
         assert recorder.wait(30) == 0, recorder.output
         return root / 'bag'
-    except rig_live.DRIVER_ERRORS as error:
+    except DRIVER_ERRORS as error:
         raise with_process_tails(error, started) from None
     finally:
         driver.close()

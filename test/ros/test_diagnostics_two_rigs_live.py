@@ -10,8 +10,11 @@ import json
 import signal
 import subprocess
 
-from conftest import venv_bin, with_process_tails
-from rig_live import DRIVER_ERRORS, Driver
+import pytest
+from helpers.processes import venv_bin, with_process_tails
+from helpers.sim_driver import DRIVER_ERRORS, Driver
+
+pytestmark = [pytest.mark.ros, pytest.mark.live, pytest.mark.slow]
 
 RIGS = ('/a', '/b')
 

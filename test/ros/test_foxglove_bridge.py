@@ -16,11 +16,19 @@ import time
 
 import psutil
 import pytest
-from conftest import ManagedProcess, next_domain_id, venv_bin, wait_until, with_process_tails
 from foxglove_client import FoxgloveClient
+from helpers.processes import (
+    ManagedProcess,
+    next_domain_id,
+    venv_bin,
+    wait_until,
+    with_process_tails,
+)
 from websockets.exceptions import ConnectionClosed
 
 from flapping_ros.bag.cdr import compile_decoder
+
+pytestmark = [pytest.mark.ros, pytest.mark.live]
 
 RIG_TOPICS = {'/odom': 'nav_msgs/msg/Odometry', '/wrench/lift': 'geometry_msgs/msg/WrenchStamped',
               '/wrench/drag': 'geometry_msgs/msg/WrenchStamped',

@@ -11,7 +11,7 @@ import json
 import os
 import re
 
-from conftest import REPO
+from helpers.processes import REPO
 
 from flapping_ros.live_view import strouhal_channel
 from flapping_ros.live_view.channels import BRIDGED_TOPICS, resolve

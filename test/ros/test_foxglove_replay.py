@@ -9,11 +9,14 @@ import os
 import struct
 import time
 
-from conftest import ManagedProcess, venv_bin
+import pytest
 from foxglove_client import FoxgloveClient
-from inprocess_rig import InProcessRig, open_bag, values
+from helpers.inprocess_rig import InProcessRig, open_bag, values
+from helpers.processes import ManagedProcess, venv_bin
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
+
+pytestmark = pytest.mark.ros
 
 
 def _bag(tmp_path):

@@ -10,7 +10,7 @@ import os
 import xml.etree.ElementTree as ElementTree
 
 import pytest
-from conftest import REPO
+from helpers.processes import REPO
 
 LAUNCH_PY = os.path.join(REPO, 'launch', 'rig.launch.py')
 LAUNCH_XML = os.path.join(REPO, 'launch', 'rig.launch.xml')
@@ -77,6 +77,8 @@ def _parameters(context, node):
     return evaluate_parameters(context, node._Node__parameters)
 
 
+@pytest.mark.ros
+@pytest.mark.slow
 def test_python_file_declares_exactly_the_arguments(request, monkeypatch):
     description = _description(request, monkeypatch)
     assert {a.name for a in description.get_launch_arguments()} == ARGUMENTS
@@ -95,6 +97,8 @@ def test_python_file_declares_exactly_the_arguments(request, monkeypatch):
     assert bridge._Node__arguments == ['--port', '8765']
 
 
+@pytest.mark.ros
+@pytest.mark.slow
 def test_python_file_passes_overrides_namespace_and_the_recorder(request, monkeypatch):
     description = _description(request, monkeypatch)
     context, (sim, recorder, bridge) = _nodes(

@@ -2,7 +2,9 @@
 import subprocess
 
 import pytest
-from conftest import venv_bin
+from helpers.processes import venv_bin
+
+pytestmark = pytest.mark.ros
 
 
 @pytest.mark.parametrize('command', [['sim'], ['record'], ['replay', 'somewhere'],

@@ -2,7 +2,8 @@
 
 One run of the rig (real time factor 20 once all are connected, dt 0.002, 1 kHz publishing):
 recorder A records it all and is stopped with SIGTERM; recorder K is killed with SIGKILL half
-way. Re_f goes 10 -> 1e4 -> 300 by rclpy parameter calls from this test (see rig_live). Then:
+way. Re_f goes 10 -> 1e4 -> 300 by rclpy parameter calls from this test (see
+helpers/live_recording.py). Then:
 * ``flapping-ros analyze`` finds the three segments; St (and tau') agree with ``flapping-ros
   solve`` (independent: the return map, not the recording) within 2 %;
 * rosbags (an independent reader) reads back and decodes every message, byte for byte;
@@ -17,18 +18,20 @@ import subprocess
 import sys
 
 import pytest
-import rig_live
 import yaml
-from conftest import venv_bin
-from rig_live import FAST_TOPICS, SCHEDULE
+from helpers.live_recording import FAST_TOPICS, KILL_AT, SCHEDULE
+from helpers.processes import venv_bin
+from helpers.tables import analyze_table, record_table
 
 from flapping_ros.bag.reader import BagReader
 
+pytestmark = pytest.mark.ros
 
-@pytest.fixture(scope='module')
-def live_run(tmp_path_factory):
-    return rig_live.live_run(tmp_path_factory)
 
+FAST_TYPES = {'/odom': 'nav_msgs/msg/Odometry', '/wrench/lift': 'geometry_msgs/msg/WrenchStamped',
+              '/wrench/drag': 'geometry_msgs/msg/WrenchStamped',
+              '/wrench/aero': 'geometry_msgs/msg/WrenchStamped',
+              '/clock': 'rosgraph_msgs/msg/Clock'}
 
 def _solve(re_f):
     out = subprocess.run([venv_bin('flapping-ros'), 'solve', '--mass', '1', '--amplitude', '1',
@@ -37,6 +40,8 @@ def _solve(re_f):
     return json.loads(out)
 
 
+@pytest.mark.live
+@pytest.mark.slow
 def test_analyze_finds_every_segment_and_st_agrees_with_solve(live_run, tmp_path):
     result = subprocess.run(
         [venv_bin('flapping-ros'), 'analyze', str(live_run['full']), '--json',
@@ -66,6 +71,8 @@ def test_analyze_finds_every_segment_and_st_agrees_with_solve(live_run, tmp_path
     assert segments[0]['tau_fit'] < 0 < segments[1]['tau_fit']
 
 
+@pytest.mark.live
+@pytest.mark.slow
 def test_rosbags_reads_back_every_message(live_run):
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
@@ -100,6 +107,8 @@ def test_rosbags_reads_back_every_message(live_run):
         value for value, _ in SCHEDULE]
 
 
+@pytest.mark.live
+@pytest.mark.slow
 def test_nothing_dropped_at_1khz_and_report(live_run):
     bag = BagReader(live_run['full'])
     assert bag.complete and not bag.warnings
@@ -110,16 +119,18 @@ def test_nothing_dropped_at_1khz_and_report(live_run):
         numbers = sequences[topic]
         assert len(numbers) > 1000
         assert numbers == list(range(numbers[0], numbers[0] + len(numbers))), topic
-    report = live_run['recorder']
+    table = record_table(live_run['recorder'])
     for topic in FAST_TOPICS:
-        line = next(line for line in report.splitlines() if line.strip().startswith(topic + ' '))
-        fields = line.split()
-        assert int(fields[2]) == len(sequences[topic]) and fields[-1] == '0', line
+        row = table[topic]
+        assert (row['type'], int(row['messages']), row['lost']) == (
+            FAST_TYPES[topic], len(sequences[topic]), '0'), row
     with open(live_run['full'] / 'metadata.yaml') as stream:
         info = yaml.safe_load(stream)['rosbag2_bagfile_information']
     assert info['message_count'] == bag.message_count
 
 
+@pytest.mark.live
+@pytest.mark.slow
 def test_sigkill_loses_at_most_the_last_second(live_run):
     killed = BagReader(live_run['killed'])
     assert not killed.complete
@@ -140,7 +151,17 @@ def test_sigkill_loses_at_most_the_last_second(live_run):
                              '--no-figures', '-q'], capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
     assert 'was not closed' in result.stderr
-    assert ' 1 ' in result.stdout and 'stationary' in result.stdout
+    rows = analyze_table(result.stdout)
+    # Killed at t' = 45: the first two stretches of SCHEDULE, the second one cut short (what
+    # the kill lost is checked above). The change to 1e4 is asked for at t' = 15 and takes
+    # effect when the rig gets the call (later under load), before the kill.
+    assert [(r['run'], r['seg'], float(r['Re_f'])) for r in rows] == [
+        ('1', '1', SCHEDULE[0][0]), ('1', '2', SCHEDULE[1][0])], rows
+    # K's first samples may come a little after t' = 0 (its subscription matched later).
+    assert 0.0 <= float(rows[0]['t_from']) < SCHEDULE[1][1] <= float(rows[0]['t_to'])
+    assert float(rows[0]['t_to']) == float(rows[1]['t_from']), rows
+    assert SCHEDULE[1][1] <= float(rows[1]['t_from']) < min(KILL_AT, float(rows[1]['t_to']))
+    assert rows[0]['state'] == rows[0]['St'] == rows[0]['St_model'] == 'stationary', rows[0]
 
 
 def _exit_code(main, argv):

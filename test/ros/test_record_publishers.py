@@ -14,9 +14,13 @@ import subprocess
 import sys
 
 import pytest
-from conftest import ManagedProcess, venv_bin
+from helpers.processes import ManagedProcess, venv_bin
+from helpers.tables import record_table
+
+pytestmark = pytest.mark.ros
 
 HERE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # test/
+PUBLISHER = os.path.join(HERE, 'helpers', 'publisher_process.py')
 
 
 class _Driven(ManagedProcess):
@@ -31,8 +35,7 @@ def publishers(ros_env):
     started = []
 
     def start(name, depth):
-        process = _Driven([sys.executable, os.path.join(HERE, 'publisher_process.py'), name,
-                           '/chatter', str(depth)], ros_env)
+        process = _Driven([sys.executable, PUBLISHER, name, '/chatter', str(depth)], ros_env)
         started.append(process)
         return process
 
@@ -47,11 +50,7 @@ def _send(process, count, size, total):
     process.wait_for(rf'^sent {total}$', timeout=60)
 
 
-def _report_row(report, topic):
-    return next(line.split() for line in report.splitlines()
-                if line.strip().startswith(topic + ' '))
-
-
+@pytest.mark.slow
 def test_two_publishers_loss_is_exact_per_publisher(launch, publishers, tmp_path):
     from mcap.reader import make_reader
     from rosbags.rosbag2 import Reader
@@ -115,13 +114,15 @@ def test_two_publishers_loss_is_exact_per_publisher(launch, publishers, tmp_path
         lost[gid] = sent[gid] - (numbers[0] - 1) - counts[gid]
     assert sequences[gid_a][0] == 1 and lost[gid_a] == 0 and counts[gid_a] == 605
     assert lost[gid_b] > 0, 'the burst did not overflow B: the test did not test a loss'
-    row = _report_row(report, '/chatter')
-    assert int(row[2]) == sum(counts.values()) and row[-1] == str(sum(lost.values())), report
+    table = record_table(report)
+    row = table['/chatter']
+    assert (row['type'], row['messages'], row['lost']) == (
+        'std_msgs/msg/String', str(sum(counts.values())), str(sum(lost.values()))), report
     for gid in sent:
         assert re.search(rf'publisher {gid}: {counts[gid]} messages, lost {lost[gid]}$',
                          report, re.M), report
     for topic in ('/rosout', '/parameter_events'):    # several publishers, nothing lost
-        assert _report_row(report, topic)[-1] == '0', report
+        assert table[topic]['lost'] == '0', report
 
     # rosbags (independent reader) opens it and counts per topic over both channels.
     with Reader(bag) as reader:

@@ -3,7 +3,9 @@ import signal
 import time
 
 import pytest
-from conftest import venv_bin
+from helpers.processes import venv_bin
+
+pytestmark = pytest.mark.ros
 
 
 def _exit_code(main, argv):

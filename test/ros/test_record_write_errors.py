@@ -14,7 +14,8 @@ import sys
 
 import pytest
 import yaml
-from conftest import venv_bin
+from helpers.processes import venv_bin
+from helpers.tables import record_table
 
 from flapping_ros.bag import writer as bag_writer
 from flapping_ros.bag.metadata import TopicInfo
@@ -23,6 +24,7 @@ from flapping_ros.bag.writer import BagWriteError, BagWriter
 from flapping_ros.ros.message_definitions import message_definition
 
 HERE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # test/
+PUBLISHER = os.path.join(HERE, 'helpers', 'publisher_process.py')
 TYPE = 'std_msgs/msg/String'
 
 
@@ -121,6 +123,7 @@ def test_disk_full_keeps_a_readable_bag_counted_as_it_is(tmp_path, monkeypatch, 
         assert size <= 200_000
 
 
+@pytest.mark.ros
 def test_record_on_a_full_tmpfs_reports_and_exits_1(tmp_path, launch, ros_env):
     """The CLI on a real full disk: 3 MiB tmpfs, a publisher of 30 kB messages."""
     mount = tmp_path / 'small'
@@ -142,8 +145,8 @@ def _record_until_full(mount, launch, ros_env):
     bag = mount / 'bag'
     recorder = launch([venv_bin('record'), '-o', bag, '--compression', 'none', '/chatter'])
     publisher = subprocess.Popen(
-        [sys.executable, os.path.join(HERE, 'publisher_process.py'), 'filler', '/chatter',
-         '1000'], env=ros_env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+        [sys.executable, PUBLISHER, 'filler', '/chatter', '1000'], env=ros_env,
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     try:
         assert publisher.stdout.readline().startswith('ready ')
         publisher.stdin.write('send 200 30000\n')       # 6 MB: more than the disk holds
@@ -162,12 +165,12 @@ def _record_until_full(mount, launch, ros_env):
     last = output.strip().splitlines()[-1]
     assert re.search(r'record: error: writing stopped: .*bag_0\.mcap: No space left on device '
                      r'\[ENOSPC\]', last), last
-    row = next(line.split() for line in output.splitlines() if line.startswith('  /chatter'))
+    row = record_table(output)['/chatter']
     with open(bag / 'metadata.yaml') as stream:
         info = yaml.safe_load(stream)['rosbag2_bagfile_information']
     with Reader(bag) as reader:
         counted = sum(1 for _ in reader.messages())
     with open(bag / 'bag_0.mcap', 'rb') as stream:
         seeking = sum(1 for _ in make_reader(stream).iter_messages())
-    assert 0 < counted == seeking == info['message_count'] == int(row[2]) < 200
+    assert 0 < counted == seeking == info['message_count'] == int(row['messages']) < 200
     assert 'received but not in the bag (write error)' in output

@@ -12,8 +12,8 @@ import signal
 import time
 
 import pytest
-from conftest import venv_bin
-from proc_sockets import files_by_inode, flock_inodes
+from helpers.proc_sockets import files_by_inode, flock_inodes
+from helpers.processes import venv_bin
 
 from flapping_ros.ros.shm_cleanup import MIN_AGE_S, remove_stale_files
 
@@ -62,6 +62,8 @@ class _OdomCounter:
         self.context.try_shutdown()
 
 
+@pytest.mark.ros
+@pytest.mark.live
 @pytest.mark.skipif(not os.path.isdir(SHM), reason='no /dev/shm')
 def test_sigkill_leftovers_removed_and_live_rig_untouched(launch, ros_domain):
     rigs = {}

@@ -24,6 +24,8 @@ from flapping_ros.rig.settings import SimSettings
 from flapping_ros.ros.markers import DRAG_ID, LIFT_ID, PLATE_ID, TRAIL_ID
 from flapping_ros.ros.tf_broadcast import TF_OFF_REASON, load_tf_message, transform_stamped
 
+pytestmark = [pytest.mark.ros, pytest.mark.live]
+
 SECOND = 1_000_000_000
 HAVE_TF2 = importlib.util.find_spec('tf2_msgs') is not None
 CHORD, SPAN, RTF, STROKES = 0.08, 0.3, 2.0, 2

@@ -13,9 +13,9 @@ import time
 import numpy as np
 import pytest
 import rclpy
-from conftest import REPO, venv_bin, wait_until
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
+from helpers.processes import REPO, venv_bin, wait_until
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterEvent
 from rclpy.executors import SingleThreadedExecutor
@@ -29,6 +29,8 @@ from std_srvs.srv import SetBool, Trigger
 from flapping_ros.model.integrate import reference_run
 from flapping_ros.model.return_map import terminal_state
 from flapping_ros.rig.settings import SIM_PARAMETERS
+
+pytestmark = pytest.mark.ros
 
 SIM = venv_bin('flapping-ros')
 CONFIG = f'{REPO}/config/sim.yaml'
@@ -204,6 +206,8 @@ def settle_events(probe, count, timeout=10.0):
 
 
 # --- tests ----------------------------------------------------------------------------------
+@pytest.mark.slow
+@pytest.mark.live
 def test_every_topic_at_the_configured_rate_with_sim_time_stamps(launch, probe):
     p = probe()
     rig = start_rig(launch, 'publish_rate_hz:=500.0', 'real_time_factor:=2.0',
@@ -280,6 +284,8 @@ def test_every_topic_at_the_configured_rate_with_sim_time_stamps(launch, probe):
     assert rig.proc.poll() is None
 
 
+@pytest.mark.slow
+@pytest.mark.live
 def test_flight_converges_to_the_strouhal_number_of_the_terminal_state(launch, probe):
     p = probe()
     start_rig(launch, 'real_time_factor:=25.0', 'publish_rate_hz:=100.0')
@@ -307,6 +313,8 @@ def test_flight_converges_to_the_strouhal_number_of_the_terminal_state(launch, p
     assert kv['keeping_up'] == 'true' or float(kv['dropped_sim_time']) == 0.0
 
 
+@pytest.mark.slow
+@pytest.mark.live
 def test_trajectory_does_not_depend_on_publish_rate(launch, probe):
     from flapping_ros.rig.engine import LiveRig
     from flapping_ros.rig.settings import SimSettings
@@ -354,6 +362,8 @@ def test_trajectory_does_not_depend_on_publish_rate(launch, probe):
     assert slow.parameters[0][2]['publish_rate_hz'] == 37.0
 
 
+@pytest.mark.slow
+@pytest.mark.live
 def test_forces_are_consistent_with_the_motion(launch, probe):
     p = probe()
     start_rig(launch, 'publish_rate_hz:=500.0', 'real_time_factor:=1.0', 'initial_speed:=5.0',
@@ -393,6 +403,8 @@ def test_forces_are_consistent_with_the_motion(launch, probe):
     assert worst <= 1e-3 * scale
 
 
+@pytest.mark.slow
+@pytest.mark.live
 def test_re_f_10_stays_stationary(launch, probe):
     from flapping_ros.model.stability import stationary_multiplier
     p = probe()
@@ -415,6 +427,8 @@ def test_re_f_10_stays_stationary(launch, probe):
     assert p.diagnostics[-1][2].startswith('stationary')
 
 
+@pytest.mark.slow
+@pytest.mark.live
 def test_live_re_f_and_amplitude_changes_take_effect_as_specified(launch, probe):
     p = probe()
     start_rig(launch, 're_f:=300.0', 'real_time_factor:=10.0', 'publish_rate_hz:=200.0',
@@ -473,6 +487,7 @@ def test_live_re_f_and_amplitude_changes_take_effect_as_specified(launch, probe)
         assert offline_x(*wrong, end) != o[2][-1], wrong
 
 
+@pytest.mark.live
 def test_bad_values_are_refused_while_the_rig_runs_on(launch, probe):
     p = probe()
     start_rig(launch, 'real_time_factor:=5.0', 'publish_rate_hz:=200.0')
@@ -507,6 +522,8 @@ def test_bad_values_are_refused_while_the_rig_runs_on(launch, probe):
     assert settle_events(p, 2)[2]['re_f'] == 100.0
 
 
+@pytest.mark.slow
+@pytest.mark.live
 def test_pause_and_reset(launch, probe):
     p = probe()
     start_rig(launch, 'real_time_factor:=10.0', 'publish_rate_hz:=200.0')
@@ -544,6 +561,7 @@ def test_pause_and_reset(launch, probe):
     assert np.all(x[~after][-20:] > 1.0 / CHORD)
 
 
+@pytest.mark.live
 def test_sigterm_and_sigint_stop_the_node_cleanly(launch, probe):
     probes = {sig: probe(f'/{sig.name.lower()}') for sig in (signal.SIGTERM, signal.SIGINT)}
     rigs = {sig: start_rig(launch, 'publish_rate_hz:=200.0', namespace=f'/{sig.name.lower()}')
@@ -584,8 +602,10 @@ def test_bad_command_line_input_is_one_line(case, launch, tmp_path):
     assert expect in lines[0]
 
 
+@pytest.mark.slow
+@pytest.mark.live
 def test_installed_sim_executable_from_a_colcon_build(colcon_install, launch, ros_env, probe):
-    from conftest import installed_env
+    from helpers.processes import installed_env
     exe = colcon_install / 'lib' / 'flapping_ros' / 'sim'
     config = colcon_install / 'share' / 'flapping_ros' / 'config' / 'sim.yaml'
     assert exe.is_file() and config.is_file()
@@ -608,6 +628,8 @@ def _clock_publishers(p):
                   for i in p.node.get_publishers_info_by_topic('/clock'))
 
 
+@pytest.mark.slow
+@pytest.mark.live
 def test_frames_covariance_and_clock_of_rigs_side_by_side(launch, probe):
     root, rig2 = probe(), probe('/rig2')
     first = start_rig(launch, 'publish_rate_hz:=100.0')

@@ -27,8 +27,13 @@ import time
 import numpy as np
 import paper_reference as ref
 import pytest
-from conftest import ManagedProcess, next_domain_id, venv_bin, with_process_tails
-from rig_live import child_env
+from helpers.processes import (
+    ManagedProcess,
+    child_env,
+    next_domain_id,
+    venv_bin,
+    with_process_tails,
+)
 
 from flapping_ros.rig.engine import LiveRig
 from flapping_ros.rig.sensor_noise import measured_forces
@@ -192,14 +197,9 @@ def _read_bag(path, ns):
     return out
 
 
-_RUN = {}
-
-
 @pytest.fixture(scope='module')
 def noisy_run(tmp_path_factory):
-    if 'run' not in _RUN:
-        _RUN['run'] = _run(tmp_path_factory.mktemp('noise'))
-    return _RUN['run']
+    return _run(tmp_path_factory.mktemp('noise'))
 
 
 def _run(root):
@@ -267,6 +267,9 @@ def _noise_off_stamp(bag):
     return None
 
 
+@pytest.mark.ros
+@pytest.mark.live
+@pytest.mark.slow
 def test_live_changes_and_refusals(noisy_run):
     assert noisy_run['alive'] == {'/a': True, '/b': True}
     for result, word in zip(noisy_run['refused'], ('out of range', 'nan')):
@@ -286,6 +289,9 @@ def test_live_changes_and_refusals(noisy_run):
     assert float(noisy_run['diagnostics']['/b']['force_noise_std']) == 0.0
 
 
+@pytest.mark.ros
+@pytest.mark.live
+@pytest.mark.slow
 @pytest.mark.parametrize('ns', ['/a', '/b'])
 def test_noise_is_on_the_wrenches_only_and_reproducible(noisy_run, ns):
     bag = noisy_run['bags'][ns]
@@ -336,6 +342,9 @@ def _paper_forces(bag, stamps):
     return np.array(out)
 
 
+@pytest.mark.ros
+@pytest.mark.live
+@pytest.mark.slow
 def test_wrench_noise_statistics_and_same_seed(noisy_run, monkeypatch):
     monkeypatch.setattr(ref, 'C_L_I', TRUTH['c_l_i'])
     monkeypatch.setattr(ref, 'C_D_PI2_HR', TRUTH['c_d_pi2_hr'])
@@ -364,6 +373,9 @@ def test_wrench_noise_statistics_and_same_seed(noisy_run, monkeypatch):
         np.testing.assert_allclose(diff, BIAS, rtol=0, atol=1e-12)
 
 
+@pytest.mark.ros
+@pytest.mark.live
+@pytest.mark.slow
 def test_calibrate_recording_recovers_the_rigs_constants(noisy_run, capsys):
     out = noisy_run['root'] / 'fit'
     result = subprocess.run(

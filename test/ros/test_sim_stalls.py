@@ -12,12 +12,14 @@ import time
 
 import pytest
 import rclpy
-from conftest import venv_bin, wait_until
 from diagnostic_msgs.msg import DiagnosticArray
+from helpers.processes import venv_bin, wait_until
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+
+pytestmark = [pytest.mark.ros, pytest.mark.live]
 
 SIM = venv_bin('flapping-ros')
 MS = 1_000_000
@@ -100,6 +102,7 @@ def missing_on_grid(stamps, step_ns=MS):
     return [s for s in range(first, last + 1, step_ns) if s not in received]
 
 
+@pytest.mark.slow
 def test_stalls_up_to_the_catch_up_limit_lose_no_stamp(launch, stamp_probe):
     probe = stamp_probe()
     rig = start_rig(launch)

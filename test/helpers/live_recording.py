@@ -1,18 +1,22 @@
-"""The live rig run shared by test_record_live and test_replay_live (run once per session).
+"""The live recording shared by the record, replay and salvage tests (the ``live_run`` fixture).
 
 Real processes on a fresh ROS domain: recorder A (``record -o full``) and recorder K
 (``record -o killed``) start, then the rig, in real time until every process has discovered
 every other, then at 20 times real time. An rclpy node in the test process follows its time and
 changes re_f 10 -> 1e4 -> 300 with parameter calls; K is killed with SIGKILL half way, A is
-stopped with SIGTERM at the end. All processes have exited when :func:`live_run` returns.
+stopped with SIGTERM at the end. All processes have exited when :func:`record_live_run` returns.
 """
-import os
 import signal
 import time
 
-from conftest import ManagedProcess, next_domain_id, venv_bin, with_process_tails
-
-from flapping_ros.ros.operator import OperatorTimeout, ParameterRefused, RigOperator
+from helpers.processes import (
+    ManagedProcess,
+    child_env,
+    next_domain_id,
+    venv_bin,
+    with_process_tails,
+)
+from helpers.sim_driver import DRIVER_ERRORS, Driver
 
 RTF = 20.0
 SCHEDULE = [(10.0, 0.0), (1e4, 15.0), (300.0, 75.0)]    # (re_f, from t' = sim seconds)
@@ -21,32 +25,8 @@ KILL_AT = 45.0
 FAST_TOPICS = ('/odom', '/wrench/lift', '/wrench/drag', '/wrench/aero', '/clock')
 
 
-#: The tests' driver is the package's operator (flapping_ros.ros.operator, also the demo's):
-#: an rclpy node in this process that follows the rig's time from the header stamps of its
-#: diagnostics (20 Hz here, cheap next to the 1 kHz /clock) and sets its parameters.
-Driver = RigOperator
-#: What the driver raises when the rig does not get there (re-raised with the processes' tails).
-DRIVER_ERRORS = (AssertionError, OperatorTimeout, ParameterRefused)
-
-
-def child_env(domain):
-    env = dict(os.environ)
-    env.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               PYTHONUNBUFFERED='1', RCUTILS_LOGGING_BUFFERED_STREAM='0')
-    return env
-
-
-_RESULT = {}
-
-
-def live_run(tmp_path_factory):
-    """Run the rig and the recorders once; returns paths, the kill time and the outputs."""
-    if 'run' not in _RESULT:
-        _RESULT['run'] = _run(tmp_path_factory.mktemp('live'))
-    return _RESULT['run']
-
-
-def _run(root):
+def record_live_run(root):
+    """Run the rig and the recorders in ``root`` (a pathlib.Path); returns paths and outputs."""
     domain = next_domain_id()
     env = child_env(domain)
     started = []
