@@ -86,3 +86,27 @@ def child_env(domain, base=None):
                FASTRTPS_DEFAULT_PROFILES_FILE=FASTDDS_PROFILE, PYTHONUNBUFFERED='1',
                RCUTILS_LOGGING_BUFFERED_STREAM='0')
     return env
+
+
+def run_group(cmd, timeout, env=None):
+    """``subprocess.run`` in a new process group, all of it killed when ``timeout`` [s] passes.
+
+    A command that starts workers of its own (the paper's process pool, Dask) leaves none
+    behind: on timeout the whole group gets SIGKILL, then ``subprocess.TimeoutExpired`` is
+    raised as by ``subprocess.run``.
+    """
+    import signal
+    import subprocess
+
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
+    try:
+        stdout, stderr = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        proc.communicate()
+        raise
+    return subprocess.CompletedProcess(cmd, proc.returncode, stdout, stderr)

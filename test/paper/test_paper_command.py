@@ -6,7 +6,7 @@ import subprocess
 
 import paper_reference as ref
 import pytest
-from helpers.processes import venv_bin
+from helpers.processes import run_group, venv_bin
 from matplotlib import image
 from scipy.integrate import solve_ivp
 
@@ -38,8 +38,7 @@ def terminal_strouhal(mass, amplitude, re_f, v0=0.01, max_periods=400):
 
 
 def paper(*args, timeout=900):
-    return subprocess.run([venv_bin('flapping-ros'), 'paper', *map(str, args)],
-                          capture_output=True, text=True, timeout=timeout)
+    return run_group([venv_bin('flapping-ros'), 'paper', *map(str, args)], timeout=timeout)
 
 
 @pytest.fixture(scope='module')
@@ -122,7 +121,8 @@ BAD = [
 @pytest.mark.slow
 def test_bad_options_get_one_line_errors(tmp_path):
     procs = [subprocess.Popen([venv_bin('flapping-ros'), 'paper', '--out', str(tmp_path / 'o'),
-                               *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                               *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              start_new_session=True)
              for args, _ in BAD]
     for proc, (args, needle) in zip(procs, BAD):
         stdout, stderr = proc.communicate(timeout=120)

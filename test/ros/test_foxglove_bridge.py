@@ -3,8 +3,8 @@
 One rig and one bridge (port 0: a free port, read from the bridge's log line) on a unique ROS
 domain for the module; the test process is also a DDS participant (rclpy: an /odom subscriber
 and the rig's parameter services), which is the independent view the bridge is checked
-against. The client (test/foxglove_client.py) speaks the protocol from its spec, offering the
-``foxglove.sdk.v1`` subprotocol.
+against. The client (test/helpers/foxglove_client.py) speaks the protocol from its spec,
+offering the ``foxglove.sdk.v1`` subprotocol.
 """
 import os
 import random
@@ -16,7 +16,7 @@ import time
 
 import psutil
 import pytest
-from foxglove_client import FoxgloveClient
+from helpers.foxglove_client import FoxgloveClient
 from helpers.processes import (
     ManagedProcess,
     next_domain_id,

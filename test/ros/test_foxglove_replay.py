@@ -10,7 +10,7 @@ import struct
 import time
 
 import pytest
-from foxglove_client import FoxgloveClient
+from helpers.foxglove_client import FoxgloveClient
 from helpers.inprocess_rig import InProcessRig, open_bag, values
 from helpers.processes import ManagedProcess, venv_bin
 from mcap.reader import make_reader
