@@ -2,9 +2,11 @@
 
 :class:`RigViz` is hooked into the sim node with two calls: it is made once the node's
 publishers exist, and the pacing thread hands it each state it published (:meth:`RigViz.note`,
-one attribute store). A steady-clock timer of the node's executor, at ``markers_rate_hz``, turns
-the latest noted state into markers (:func:`flapping_ros.rig.markers.marker_scene`) and the
-transform (:mod:`flapping_ros.ros.tf_broadcast`), so none of it runs in the physics loop.
+one attribute store). A thread of its own, paced at ``markers_rate_hz`` on the monotonic clock,
+turns the latest noted state into markers (:func:`flapping_ros.rig.markers.marker_scene`) and the
+transform (:mod:`flapping_ros.ros.tf_broadcast`), so none of it runs in the physics loop. Not a
+timer of the node's executor: each executor wake-up costs far more than building and sending one
+array (rig CPU on/off measured 1.12 with the timer, see docs/benchmarks.md).
 
 Markers (all in the prefixed ``odom`` frame, stamped with the state's simulation time, namespace
 ``flapping_rig``): id 0 the plate (CUBE), 1 lift (ARROW), 2 drag (ARROW), 3 the path trail
@@ -13,9 +15,10 @@ array but is sent only in every k-th, k = round(markers_rate_hz / TRAIL_RATE_HZ)
 6 at 30 Hz): it is the costly part (rclpy serialises each point), it changes slowly, and
 viewers (RViz, Foxglove) keep a marker until one of the same namespace and id replaces it.
 """
+import threading
+import time
+
 from geometry_msgs.msg import Point
-from rclpy.clock import Clock as RosClock
-from rclpy.clock import ClockType
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -97,7 +100,7 @@ class RigViz:
     Parameters
     ----------
     node : rclpy.node.Node
-        The sim node (its executor runs the timer).
+        The sim node.
     settings : SimSettings
         The start-up settings (frame_prefix, rig dimensions, the three marker parameters).
     """
@@ -111,14 +114,17 @@ class RigViz:
         self._latest = None           # (sample, settings, resets) of the last published state
         self._array = None
         self._sends = 0
-        self._timer = None
         self._publisher = node.create_publisher(MarkerArray, MARKERS_TOPIC, MARKERS_QOS)
         message_type, reason = load_tf_message()
         self.tf = (None if message_type is None else
                    TfBroadcaster(node, message_type, self._frame, frame_id(prefix, PLATE_FRAME)))
         self._tf_off = reason     # said once, with the first state (after "rig ready")
         node.add_post_set_parameters_callback(self._on_set)
-        self._restart_timer()
+        self._wake = threading.Event()      # a rate change, or close()
+        self._closed = False
+        self._thread = threading.Thread(target=self._run, name='flapping_sim_markers',
+                                        daemon=True)
+        self._thread.start()
 
     def note(self, sample, settings, resets):
         """(Pacing thread.) The state just published, the settings in force, the reset count."""
@@ -136,16 +142,42 @@ class RigViz:
             self._restart_timer()
 
     def _restart_timer(self):
-        if self._timer is not None:
-            self._node.destroy_timer(self._timer)
-            self._timer = None
-        rate = self._live['markers_rate_hz']
-        if rate > 0:   # (steady clock: the ROS clock may follow /clock, which can stand still)
-            self._timer = self._node.create_timer(
-                1.0 / rate, self.send, clock=RosClock(clock_type=ClockType.STEADY_TIME))
+        self._wake.set()
+
+    def close(self, timeout=2.0):
+        """Stop the markers thread (the node is about to be destroyed)."""
+        self._closed = True
+        self._wake.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout)
+
+    def _run(self):
+        next_at = time.monotonic()
+        while not self._closed:
+            rate = self._live['markers_rate_hz']
+            if rate <= 0:
+                self._wake.wait()
+                self._wake.clear()
+                next_at = time.monotonic()
+                continue
+            next_at += 1.0 / rate
+            delay = next_at - time.monotonic()
+            if delay < 0:              # late (a stall): go on from now, never in a burst
+                next_at, delay = time.monotonic(), 0.0
+            if self._wake.wait(delay):
+                self._wake.clear()
+                next_at = time.monotonic()
+                continue
+            try:
+                self.send()
+            except Exception as error:   # noqa: BLE001 (the node is shutting down, or a bug)
+                if not self._closed:
+                    self._node.get_logger().error(
+                        f'markers stopped: {type(error).__name__}: {error}')
+                return
 
     def send(self):
-        """Publish the markers and the transform of the latest published state (timer)."""
+        """Publish the markers and the transform of the latest published state (own thread)."""
         latest = self._latest
         if latest is None:
             return

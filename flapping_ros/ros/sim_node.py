@@ -182,7 +182,7 @@ class SimNode(Node):
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
         self._publish_parameters(self._rig.effective, self._rig.stamp_ns())
-        self._viz = RigViz(self, requested)   # markers and /tf at markers_rate_hz (executor)
+        self._viz = RigViz(self, requested)   # markers and /tf at markers_rate_hz (own thread)
         # (On the steady clock: with use_sim_time the node's ROS clock follows /clock, which
         # stands still while paused and does not exist with publish_clock false.)
         self.create_timer(GRAPH_CHECK_PERIOD, guarded(self, 'graph check', self._watch_graph),
@@ -267,6 +267,7 @@ class SimNode(Node):
     def join(self, timeout=5.0):
         if self._thread.is_alive():
             self._thread.join(timeout)
+        self._viz.close()
 
     @property
     def failed(self):
