@@ -24,8 +24,9 @@ import io
 import os
 import struct
 import tempfile
-import time
 from pathlib import Path
+
+from cpu_timing import best
 
 
 def bag_classes():
@@ -55,16 +56,6 @@ def write_bag(path, count):
         writer.write(topics[i % 5], payload[start:start + 300], 1_000_000_000 + i * 1000)
     writer.close()
     return writer.path
-
-
-def best(function, repeat):
-    """Least CPU time [s] of this process over ``repeat`` calls (robust on a shared machine)."""
-    times = []
-    for _ in range(repeat):
-        started = time.process_time()
-        function()
-        times.append(time.process_time() - started)
-    return min(times)
 
 
 def chunk_contents(reader):

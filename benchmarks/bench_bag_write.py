@@ -21,8 +21,9 @@ import random
 import shutil
 import string
 import tempfile
-import time
 from pathlib import Path
+
+from cpu_timing import best
 
 TYPE = 'std_msgs/msg/String'
 DEFINITION = 'string data\n'
@@ -33,16 +34,6 @@ def cdr_string(text):
     """The CDR (little endian) of a std_msgs/String holding ``text``."""
     raw = text.encode()
     return b'\x00\x01\x00\x00' + (len(raw) + 1).to_bytes(4, 'little') + raw + b'\x00'
-
-
-def best(function, repeat):
-    """Least CPU time [s] of this process over ``repeat`` calls (robust on a shared machine)."""
-    times = []
-    for _ in range(repeat):
-        started = time.process_time()
-        function()
-        times.append(time.process_time() - started)
-    return min(times)
 
 
 def main():

@@ -13,7 +13,8 @@ same field values. Prints us per message and the ratios ours / baseline.
 import argparse
 import os
 import random
-import time
+
+from cpu_timing import best
 
 
 def odometry(rng):
@@ -41,16 +42,6 @@ def wrench(rng):
     message.wrench.force.x = rng.uniform(-1, 1)
     message.wrench.force.y = rng.uniform(-1, 1)
     return message
-
-
-def best(function, repeat):
-    """Least CPU time [s] of this process over ``repeat`` calls (robust on a shared machine)."""
-    times = []
-    for _ in range(repeat):
-        started = time.process_time()
-        function()
-        times.append(time.process_time() - started)
-    return min(times)
 
 
 def main():

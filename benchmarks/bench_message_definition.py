@@ -12,21 +12,12 @@ fields.
     python benchmarks/bench_message_definition.py [--calls 200] [--repeat 5]
 """
 import argparse
-import time
+
+from cpu_timing import best
 
 TYPES = ('nav_msgs/msg/Odometry', 'geometry_msgs/msg/WrenchStamped',
          'diagnostic_msgs/msg/DiagnosticArray', 'rcl_interfaces/msg/ParameterEvent',
          'rosgraph_msgs/msg/Clock')
-
-
-def best(function, repeat):
-    """Least CPU time [s] of this process over ``repeat`` calls (robust on a shared machine)."""
-    times = []
-    for _ in range(repeat):
-        started = time.process_time()
-        function()
-        times.append(time.process_time() - started)
-    return min(times)
 
 
 def main():
