@@ -10,7 +10,7 @@ import sys
 
 import pytest
 from helpers.live_recording import record_live_run
-from helpers.processes import FASTDDS_PROFILE, REPO, ManagedProcess, child_env, next_domain_id
+from helpers.processes import FASTDDS_PROFILE, REPO, ProcessGroup, child_env, next_domain_id
 
 assert os.path.isfile(FASTDDS_PROFILE), f'missing {FASTDDS_PROFILE}'
 
@@ -60,16 +60,8 @@ def ros_env(ros_domain):
 @pytest.fixture
 def launch(ros_env):
     """``launch(cmd, env=None, cwd=None) -> ManagedProcess``; each is killed at teardown."""
-    started = []
-
-    def _launch(cmd, env=None, cwd=None):
-        process = ManagedProcess([str(part) for part in cmd], env or ros_env, cwd)
-        started.append(process)
-        return process
-
-    yield _launch
-    for process in started:
-        process.kill()
+    with ProcessGroup(ros_env) as group:
+        yield group.start
 
 
 @pytest.fixture(scope='session')

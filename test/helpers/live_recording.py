@@ -10,7 +10,7 @@ import signal
 import time
 
 from helpers.processes import (
-    ManagedProcess,
+    ProcessGroup,
     child_env,
     next_domain_id,
     venv_bin,
@@ -29,13 +29,8 @@ def record_live_run(root):
     """Run the rig and the recorders in ``root`` (a pathlib.Path); returns paths and outputs."""
     domain = next_domain_id()
     env = child_env(domain)
-    started = []
-
-    def start(cmd):
-        process = ManagedProcess([str(c) for c in cmd], env, cwd=root)
-        started.append(process)
-        return process
-
+    group = ProcessGroup(env, cwd=root)
+    start, started = group.start, group.started
     driver = Driver(domain)
     try:
         recorder = start([venv_bin('record'), '-o', 'full'])
@@ -73,5 +68,4 @@ def record_live_run(root):
         raise with_process_tails(error, started) from None
     finally:
         driver.close()
-        for process in started:
-            process.kill()
+        group.kill_all()

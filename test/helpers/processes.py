@@ -110,3 +110,33 @@ def run_group(cmd, timeout, env=None):
         proc.communicate()
         raise
     return subprocess.CompletedProcess(cmd, proc.returncode, stdout, stderr)
+
+
+class ProcessGroup:
+    """The processes one test or fixture starts; every one is killed (by pid) on exit.
+
+    ``with ProcessGroup(env, cwd) as group: sim = group.start([...])``; ``group.started`` lists
+    them in order (for :func:`with_process_tails`).
+    """
+
+    def __init__(self, env, cwd=None):
+        self.env, self.cwd, self.started = env, cwd, []
+
+    def start(self, cmd, env=None, cwd=None):
+        """Start ``cmd`` (parts made strings) as a :class:`ManagedProcess`."""
+        process = ManagedProcess([str(part) for part in cmd], env or self.env,
+                                 cwd if cwd is not None else self.cwd)
+        self.started.append(process)
+        return process
+
+    def __enter__(self):
+        return self
+
+    def kill_all(self):
+        """Kill every process started (those already ended are left as they are)."""
+        for process in self.started:
+            process.kill()
+
+    def __exit__(self, *exc_info):
+        self.kill_all()
+        return False

@@ -12,7 +12,7 @@ import subprocess
 
 import pytest
 from helpers.processes import (
-    ManagedProcess,
+    ProcessGroup,
     child_env,
     next_domain_id,
     venv_bin,
@@ -46,13 +46,8 @@ def restarted_live(tmp_path_factory):
     root = tmp_path_factory.mktemp('restart_live')
     domain = next_domain_id()
     env = child_env(domain)
-    started = []
-
-    def start(cmd):
-        process = ManagedProcess([str(c) for c in cmd], env, cwd=root)
-        started.append(process)
-        return process
-
+    group = ProcessGroup(env, cwd=root)
+    start, started = group.start, group.started
     driver = Driver(domain)
     try:
         recorder = start([venv_bin('record'), '-o', 'bag'])
@@ -73,8 +68,7 @@ def restarted_live(tmp_path_factory):
         raise with_process_tails(error, started) from None
     finally:
         driver.close()
-        for process in started:
-            process.kill()
+        group.kill_all()
 
 
 def test_live_restart_is_two_runs_with_their_own_numbers(restarted_live, tmp_path):
